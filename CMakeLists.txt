@@ -1,0 +1,93 @@
+cmake_minimum_required(VERSION 3.16)
+project(rangepose VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Globally optimal range-based planar relative pose")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+# Build the top-level project's tests, examples and benchmarks by default; not
+# when rangepose is pulled in with add_subdirectory.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(_rangepose_top ON)
+else()
+  set(_rangepose_top OFF)
+endif()
+option(RANGEPOSE_BUILD_TESTS "Build the GoogleTest suite" ${_rangepose_top})
+option(RANGEPOSE_BUILD_EXAMPLES "Build examples and the rangepose CLI" ${_rangepose_top})
+option(RANGEPOSE_BUILD_BENCHMARKS "Build rangepose_bench" ${_rangepose_top})
+option(RANGEPOSE_NATIVE "Compile with -march=native" OFF)
+option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-Wall -Wextra)
+  if(RANGEPOSE_NATIVE)
+    add_compile_options(-march=native)
+  endif()
+  if(RANGEPOSE_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                        -fno-sanitize-recover=undefined)
+    add_link_options(-fsanitize=address,undefined)
+  endif()
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+include(GNUInstallDirs)
+
+add_subdirectory(globalinit)
+
+# rangepose::rangepose: the whole library. The Ceres-backed layers
+# (cost_functions/, solvers/) join it as they land.
+add_library(rangepose INTERFACE)
+add_library(rangepose::rangepose ALIAS rangepose)
+target_link_libraries(rangepose INTERFACE rangepose_globalinit)
+
+add_subdirectory(tools)
+
+if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(gflags REQUIRED)
+  add_subdirectory(cli)
+endif()
+if(RANGEPOSE_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(RANGEPOSE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(RANGEPOSE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+# Install and package config: find_package(rangepose CONFIG REQUIRED).
+install(TARGETS rangepose rangepose_globalinit
+        EXPORT rangeposeTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY globalinit/include/rangepose
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(RANGEPOSE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rangepose)
+install(EXPORT rangeposeTargets NAMESPACE rangepose::
+        DESTINATION ${RANGEPOSE_CMAKE_DIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/rangeposeConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/rangeposeConfig.cmake
+  INSTALL_DESTINATION ${RANGEPOSE_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/rangeposeConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/rangeposeConfig.cmake
+              ${PROJECT_BINARY_DIR}/rangeposeConfigVersion.cmake
+        DESTINATION ${RANGEPOSE_CMAKE_DIR})

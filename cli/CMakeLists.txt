@@ -1,0 +1,1 @@
+# The rangepose command-line program (being written).

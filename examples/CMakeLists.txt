@@ -1,0 +1,1 @@
+# Runnable example programs (the rangepose CLI itself lives in cli/).

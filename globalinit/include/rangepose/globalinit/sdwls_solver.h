@@ -1,0 +1,86 @@
+// rangepose: the globally optimal SD-WLS relative pose (Trawny & Roumeliotis,
+// ICRA 2010, Sec. IV).
+//
+// Finds all 28 complex stationary points of the SD-WLS cost (13) at once, by
+// an action-matrix (elimination template) method on the first-order conditions
+// (14a-c) written in complex ("toric") coordinates P = x + iy, Pb = x - iy,
+// z = c + is. The real ones (|z| = 1, Pb = conj(P)) are polished by Newton
+// steps on (13) and returned with their costs, lowest first; the first is the
+// global minimum of (13).
+//
+// Usage:
+//   std::vector<rangepose::RangeMeasurement> ms = ...;  // N >= 3
+//   rangepose::SdWlsResult r = rangepose::SolveSdWls(ms);
+//   if (r.status.ok()) use(r.pose);       // frame {2} in frame {1}
+//   for (const auto& sp : r.stationary_points) ...   // every real one
+#ifndef RANGEPOSE_GLOBALINIT_SDWLS_SOLVER_H_
+#define RANGEPOSE_GLOBALINIT_SDWLS_SOLVER_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rangepose/globalinit/squared_distance_model.h"
+#include "rangepose/globalinit/status.h"
+#include "rangepose/globalinit/types.h"
+
+namespace rangepose {
+
+struct SdWlsOptions {
+  // Translate and scale the data to unit spread before solving, and map the
+  // answer back. Default true; turn off only to test the raw solver.
+  bool normalize = true;
+  // Maximum Newton steps on (13) to polish each real root. Default 6.
+  int max_polish_iterations = 6;
+  // A complex root is treated as real when ||z| - 1| and
+  // |Pb - conj(P)| / (1 + |P|) are below this (before polishing). Default 1e-3.
+  double real_root_tolerance = 1e-3;
+  // Polished roots closer than this (relative, in normalised units) are
+  // merged. Default 1e-7.
+  double duplicate_tolerance = 1e-7;
+
+  bool IsValid(std::string* error) const;
+};
+
+// One real stationary point of (13).
+struct SdWlsStationaryPoint {
+  Pose2 pose;
+  double cost = 0.0;  // (13) at pose.
+  // max |(14a)|, |(14b)| at pose, relative to the data scale (after
+  // polishing); (14c) holds exactly since c = cos(theta), s = sin(theta).
+  double polynomial_residual = 0.0;
+  // max |(14a)|, |(14b)| at the root as the eigen solver returned it.
+  double unpolished_residual = 0.0;
+  bool is_minimum = false;  // Hessian of (13) positive definite.
+};
+
+struct SdWlsResult {
+  Status status;
+  Pose2 pose;         // the global minimum of (13) (valid when status ok).
+  double cost = 0.0;  // (13) at pose.
+  // Every real stationary point found, lowest cost first.
+  std::vector<SdWlsStationaryPoint> stationary_points;
+  int num_complex_solutions = 0;  // eigenvalues of the action matrix (28).
+  int num_real_solutions = 0;     // stationary_points.size().
+  Matrix8d data_matrix = Matrix8d::Zero();  // M in the caller's units.
+};
+
+// Independent ranges: R = diag(sigma_i^2).
+SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
+                       const SdWlsOptions& options = SdWlsOptions());
+
+// Correlated ranges: full N x N covariance R (the sigmas are ignored).
+SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
+                       const Eigen::MatrixXd& range_covariance,
+                       const SdWlsOptions& options = SdWlsOptions());
+
+// Low layer: all real stationary points of F = 1/2 [m;1]^T M [m;1] for a
+// symmetric PSD 8 x 8 matrix M (no normalisation is applied). Returns the
+// number of complex solutions found, or -1 on numerical failure.
+int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
+                          std::vector<SdWlsStationaryPoint>* points);
+
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_GLOBALINIT_SDWLS_SOLVER_H_

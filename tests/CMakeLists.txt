@@ -1,0 +1,24 @@
+include(GoogleTest)
+
+# Every *_test.cc under tests/globalinit becomes one GoogleTest executable.
+function(rangepose_add_gtest source)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "RANGEPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+file(GLOB _globalinit_tests CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/globalinit/*_test.cc)
+foreach(t ${_globalinit_tests})
+  rangepose_add_gtest(${t} rangepose::globalinit)
+endforeach()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/CMakeLists.txt)
+  add_subdirectory(cli)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
+  add_subdirectory(tools)
+endif()
