@@ -1,8 +1,318 @@
-// placeholder, being written
 #include "rangepose/globalinit/sdwls_solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include "rangepose/globalinit/validation.h"
+#include "sdwls_template.inc"
+
 namespace rangepose {
-bool SdWlsOptions::IsValid(std::string*) const { return true; }
-SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>&, const SdWlsOptions&) { SdWlsResult r; r.status = Status::Internal("not implemented yet"); return r; }
-SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>&, const Eigen::MatrixXd&, const SdWlsOptions&) { SdWlsResult r; r.status = Status::Internal("not implemented yet"); return r; }
-int SdWlsStationaryPoints(const Matrix8d&, const SdWlsOptions&, std::vector<SdWlsStationaryPoint>*) { return -1; }
+namespace {
+
+namespace tmpl = internal::sdwls_template;
+using Complex = std::complex<double>;
+using Matrix8c = Eigen::Matrix<Complex, 8, 8>;
+using MatrixXc = Eigen::Matrix<Complex, Eigen::Dynamic, Eigen::Dynamic>;
+using ActionMatrix = Eigen::Matrix<Complex, tmpl::kNumBasis, tmpl::kNumBasis>;
+
+// [m;1] = T n with n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1] (SOLVER_NOTES.md):
+// q1 + i q2 = P / z, q1 - i q2 = Pb z, x + iy = P, c + is = z.
+Matrix8c ToricChangeOfVariables() {
+  const Complex half(0.5, 0.0), ihalf(0.0, 0.5);
+  Matrix8c T = Matrix8c::Zero();
+  T(0, 0) = 1.0;                          // x^2 + y^2 = P Pb
+  T(1, 1) = half, T(1, 2) = half;         // q1
+  T(2, 1) = -ihalf, T(2, 2) = ihalf;      // q2
+  T(3, 3) = half, T(3, 4) = half;         // x
+  T(4, 3) = -ihalf, T(4, 4) = ihalf;      // y
+  T(5, 5) = half, T(5, 6) = half;         // c
+  T(6, 5) = -ihalf, T(6, 6) = ihalf;      // s
+  T(7, 7) = 1.0;
+  return T;
 }
+
+// The action matrix of multiplication by z in the quotient ring, from the
+// elimination template. Returns false on numerical failure.
+bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
+  static const Matrix8c T = ToricChangeOfVariables();
+  const Matrix8c H = T.transpose() * M.cast<Complex>() * T;  // F = 1/2 n^T H n
+
+  // Coefficients of the three equations as linear forms in H.
+  Complex coefficients[3][32] = {};
+  for (const tmpl::CoefficientTerm& t : tmpl::kCoefficientTerms) {
+    coefficients[t.equation][t.coefficient] +=
+        static_cast<double>(t.factor) * H(t.h_row, t.h_col);
+  }
+
+  MatrixXc C = MatrixXc::Zero(tmpl::kNumRows, tmpl::kNumColumns);
+  for (const tmpl::TemplateEntry& e : tmpl::kTemplateEntries) {
+    C(e.row, e.column) = coefficients[e.equation][e.coefficient];
+  }
+  // [C_E C_R] [e; r] + C_B b = 0 on the solutions: eliminate the excess and
+  // reducible monomials, r = -X_R b.
+  Eigen::PartialPivLU<MatrixXc> lu(C.leftCols(tmpl::kNumRows));
+  const MatrixXc X = lu.solve(C.rightCols(tmpl::kNumBasis));
+  if (!X.allFinite()) return false;
+
+  action->setZero();
+  constexpr int kFirstBasisColumn = tmpl::kNumExcess + tmpl::kNumReducible;
+  for (int j = 0; j < tmpl::kNumBasis; ++j) {
+    const int column = tmpl::kActionColumn[j];
+    if (column < kFirstBasisColumn) {
+      action->row(j) = -X.row(column);
+    } else {
+      (*action)(j, column - kFirstBasisColumn) = 1.0;
+    }
+  }
+  return true;
+}
+
+// max_k |g_k| / (|J|^T |M| |m|)_k: the gradient of (13), i.e. 2 x (14a-b),
+// relative to the magnitude of its terms.
+double RelativeGradient(const Matrix8d& M, const Pose2& pose,
+                        Eigen::Vector3d* gradient, Eigen::Matrix3d* hessian) {
+  SdWlsCostDerivatives(M, pose, gradient, hessian);
+  const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+  const Vector8d m = LiftPose(pose).cwiseAbs();
+  const Vector8d Mm = M.cwiseAbs() * m;
+  const double ax = std::abs(pose.x), ay = std::abs(pose.y);
+  Eigen::Vector3d scale;
+  scale(0) = 2 * ax * Mm(0) + (std::abs(c) + std::abs(s)) * (Mm(1) + Mm(2)) +
+             Mm(3);
+  scale(1) = 2 * ay * Mm(0) + (std::abs(c) + std::abs(s)) * (Mm(1) + Mm(2)) +
+             Mm(4);
+  scale(2) = (m(1) + m(2)) * (Mm(1) + Mm(2)) + std::abs(s) * Mm(5) +
+             std::abs(c) * Mm(6);
+  double residual = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    residual = std::max(residual, std::abs((*gradient)(k)) /
+                                      std::max(scale(k), 1e-300));
+  }
+  return residual;
+}
+
+// Newton's method on (13) from a root of the polynomial system.
+Pose2 Polish(const Matrix8d& M, Pose2 pose, int max_iterations) {
+  for (int it = 0; it < max_iterations; ++it) {
+    Eigen::Vector3d g;
+    Eigen::Matrix3d H;
+    SdWlsCostDerivatives(M, pose, &g, &H);
+    const Eigen::Vector3d step = H.fullPivLu().solve(-g);
+    if (!step.allFinite() || step.norm() > 0.1) break;  // not converging
+    pose.x += step(0);
+    pose.y += step(1);
+    pose.theta = WrapAngle(pose.theta + step(2));
+    if (step.norm() < 1e-15) break;
+  }
+  return pose;
+}
+
+}  // namespace
+
+bool SdWlsOptions::IsValid(std::string* error) const {
+  auto fail = [error](const char* message) {
+    if (error != nullptr) *error = message;
+    return false;
+  };
+  if (max_polish_iterations < 0) {
+    return fail("max_polish_iterations must be >= 0");
+  }
+  if (!(real_root_tolerance > 0.0 && real_root_tolerance < 1.0)) {
+    return fail("real_root_tolerance must be in (0, 1)");
+  }
+  if (!(duplicate_tolerance > 0.0 && duplicate_tolerance < 1.0)) {
+    return fail("duplicate_tolerance must be in (0, 1)");
+  }
+  return true;
+}
+
+int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
+                          std::vector<SdWlsStationaryPoint>* points) {
+  points->clear();
+  if (!M.allFinite()) return -1;
+  // The roots do not depend on the scale of M; keep the coefficients O(1).
+  const double scale = M.cwiseAbs().maxCoeff();
+  if (!(scale > 0.0)) return -1;
+  const Matrix8d Ms = M / scale;
+
+  ActionMatrix action;
+  if (!BuildActionMatrix(Ms, &action)) return -1;
+  Eigen::ComplexEigenSolver<ActionMatrix> eigen(action, true);
+  if (eigen.info() != Eigen::Success) return -1;
+
+  for (int k = 0; k < tmpl::kNumBasis; ++k) {
+    const Complex z = eigen.eigenvalues()(k);
+    const auto v = eigen.eigenvectors().col(k);
+    const Complex one = v(tmpl::kBasisIndexOne);
+    if (std::abs(one) < 1e-300 * v.cwiseAbs().maxCoeff()) continue;
+    const Complex P = v(tmpl::kBasisIndexP) / one;
+    const Complex Pb = v(tmpl::kBasisIndexPb) / one;
+    if (!std::isfinite(std::abs(P)) || !std::isfinite(std::abs(Pb))) continue;
+    // Real solutions: |z| = 1 and Pb = conj(P).
+    if (std::abs(std::abs(z) - 1.0) > options.real_root_tolerance) continue;
+    if (std::abs(Pb - std::conj(P)) >
+        options.real_root_tolerance * (1.0 + std::abs(P))) {
+      continue;
+    }
+    const Complex p = 0.5 * (P + std::conj(Pb));
+    Pose2 root{p.real(), p.imag(), std::arg(z)};
+
+    SdWlsStationaryPoint point;
+    Eigen::Vector3d gradient;
+    Eigen::Matrix3d hessian;
+    point.unpolished_residual = RelativeGradient(Ms, root, &gradient, &hessian);
+    point.pose = Polish(Ms, root, options.max_polish_iterations);
+    point.polynomial_residual =
+        RelativeGradient(Ms, point.pose, &gradient, &hessian);
+    point.cost = SdWlsCost(M, point.pose);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> curvature(
+        hessian, Eigen::EigenvaluesOnly);
+    point.is_minimum = curvature.eigenvalues()(0) > 0.0;
+
+    // Merge roots that polished to the same point.
+    bool duplicate = false;
+    for (SdWlsStationaryPoint& other : *points) {
+      const double distance =
+          std::hypot(other.pose.x - point.pose.x,
+                     other.pose.y - point.pose.y) +
+          std::abs(WrapAngle(other.pose.theta - point.pose.theta));
+      const double size = 1.0 + point.pose.translation().norm();
+      if (distance < options.duplicate_tolerance * size) {
+        duplicate = true;
+        if (point.polynomial_residual < other.polynomial_residual) {
+          other = point;
+        }
+        break;
+      }
+    }
+    if (!duplicate) points->push_back(point);
+  }
+  std::sort(points->begin(), points->end(),
+            [](const SdWlsStationaryPoint& a, const SdWlsStationaryPoint& b) {
+              return a.cost < b.cost;
+            });
+  return tmpl::kNumBasis;
+}
+
+namespace {
+
+// Translation and scale that bring the data to unit spread (applied to u,
+// v and the ranges), and the inverse map of the answer.
+struct Normalization {
+  Eigen::Vector2d u_mean = Eigen::Vector2d::Zero();
+  Eigen::Vector2d v_mean = Eigen::Vector2d::Zero();
+  double length = 1.0;
+
+  std::vector<RangeMeasurement> Apply(
+      const std::vector<RangeMeasurement>& measurements) const {
+    std::vector<RangeMeasurement> out(measurements);
+    for (RangeMeasurement& m : out) {
+      m.u = (m.u - u_mean) / length;
+      m.v = (m.v - v_mean) / length;
+      m.range /= length;
+      m.sigma /= length;
+    }
+    return out;
+  }
+  // p + C v - u with v = length v' + v_mean, u = length u' + u_mean.
+  Pose2 Unapply(const Pose2& pose) const {
+    const Eigen::Vector2d p = length * pose.translation() + u_mean -
+                              RotationMatrix(pose.theta) * v_mean;
+    return Pose2{p.x(), p.y(), pose.theta};
+  }
+};
+
+Normalization ComputeNormalization(
+    const std::vector<RangeMeasurement>& measurements) {
+  Normalization n;
+  const double count = static_cast<double>(measurements.size());
+  for (const RangeMeasurement& m : measurements) {
+    n.u_mean += m.u / count;
+    n.v_mean += m.v / count;
+  }
+  double sum = 0.0;
+  for (const RangeMeasurement& m : measurements) {
+    sum += (m.u - n.u_mean).squaredNorm() + (m.v - n.v_mean).squaredNorm() +
+           m.range * m.range;
+  }
+  n.length = std::sqrt(sum / (3.0 * count));
+  if (!(n.length > 0.0) || !std::isfinite(n.length)) n.length = 1.0;
+  return n;
+}
+
+SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
+                  const Eigen::MatrixXd* range_covariance,
+                  const SdWlsOptions& options) {
+  SdWlsResult result;
+  std::string error;
+  if (!options.IsValid(&error)) {
+    result.status = Status::InvalidArgument("SdWlsOptions: " + error);
+    return result;
+  }
+  result.status = ValidateMeasurements(measurements, 3,
+                                       /*check_sigma=*/range_covariance ==
+                                           nullptr);
+  if (result.status.ok() && range_covariance != nullptr) {
+    result.status = ValidateRangeCovariance(
+        *range_covariance, static_cast<int>(measurements.size()));
+  }
+  if (result.status.ok()) result.status = CheckRotationObservable(measurements);
+  if (!result.status.ok()) return result;
+
+  const Normalization normalization =
+      options.normalize ? ComputeNormalization(measurements) : Normalization();
+  const std::vector<RangeMeasurement> normalized =
+      normalization.Apply(measurements);
+  Matrix8d M;
+  if (range_covariance != nullptr) {
+    const double length2 = normalization.length * normalization.length;
+    result.status = SdWlsDataMatrix(normalized, *range_covariance / length2, &M);
+    if (!result.status.ok()) return result;
+  } else {
+    M = SdWlsDataMatrix(normalized);
+  }
+
+  result.num_complex_solutions =
+      SdWlsStationaryPoints(M, options, &result.stationary_points);
+  if (result.num_complex_solutions < 0) {
+    result.status = Status::SolverFailure(
+        "the SD-WLS elimination template is numerically singular; the "
+        "motion may be degenerate (e.g. the robots move in rigid formation)");
+    return result;
+  }
+  for (SdWlsStationaryPoint& point : result.stationary_points) {
+    point.pose = normalization.Unapply(point.pose);
+  }
+  result.num_real_solutions =
+      static_cast<int>(result.stationary_points.size());
+  if (result.stationary_points.empty()) {
+    result.status = Status::SolverFailure(
+        "no real stationary point of the SD-WLS cost was found; the data may "
+        "be degenerate");
+    return result;
+  }
+  result.pose = result.stationary_points.front().pose;
+  result.cost = result.stationary_points.front().cost;
+  return result;
+}
+
+}  // namespace
+
+SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
+                       const SdWlsOptions& options) {
+  return Solve(measurements, nullptr, options);
+}
+
+SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
+                       const Eigen::MatrixXd& range_covariance,
+                       const SdWlsOptions& options) {
+  return Solve(measurements, &range_covariance, options);
+}
+
+}  // namespace rangepose

@@ -63,7 +63,6 @@ struct SdWlsResult {
   std::vector<SdWlsStationaryPoint> stationary_points;
   int num_complex_solutions = 0;  // eigenvalues of the action matrix (28).
   int num_real_solutions = 0;     // stationary_points.size().
-  Matrix8d data_matrix = Matrix8d::Zero();  // M in the caller's units.
 };
 
 // Independent ranges: R = diag(sigma_i^2).
