@@ -156,6 +156,25 @@ const std::vector<Monomial> kBasis = {
     {0, 3, 0}, {1, 2, 0}, {0, 2, 0}, {2, 1, 0}, {1, 1, 0}, {0, 1, 0},
     {3, 0, 0}, {2, 0, 0}, {1, 0, 0}, {0, 0, 0}};
 
+using NumericPolynomial = std::vector<std::pair<Monomial, uint64_t>>;
+
+// The equations over GF(p) for the upper triangle `h` of H.
+std::array<NumericPolynomial, 3> Evaluate(
+    const std::array<SymbolicPolynomial, 3>& equations,
+    const std::array<uint64_t, 36>& h) {
+  std::array<NumericPolynomial, 3> numeric;
+  for (int k = 0; k < 3; ++k) {
+    for (const auto& [m, coeff] : equations[k]) {
+      uint64_t value = 0;
+      for (const auto& [idx, factor] : coeff) {
+        value = (value + MulMod(h[idx], ToField(factor))) % kPrime;
+      }
+      numeric[k].push_back({m, value});
+    }
+  }
+  return numeric;
+}
+
 struct Row {
   int equation;
   Monomial multiplier;
@@ -164,7 +183,7 @@ struct Row {
 class TemplateSearch {
  public:
   TemplateSearch(const std::array<SymbolicPolynomial, 3>& equations,
-                 const std::array<std::vector<std::pair<Monomial, uint64_t>>, 3>&
+                 const std::array<NumericPolynomial, 3>&
                      numeric)
       : equations_(equations), numeric_(numeric) {
     for (const Monomial& b : kBasis) basis_set_.insert(b);
@@ -254,7 +273,7 @@ class TemplateSearch {
 
  private:
   const std::array<SymbolicPolynomial, 3>& equations_;
-  const std::array<std::vector<std::pair<Monomial, uint64_t>>, 3>& numeric_;
+  const std::array<NumericPolynomial, 3>& numeric_;
   std::set<Monomial> basis_set_;
   std::vector<Monomial> reducible_;
 };
@@ -262,6 +281,7 @@ class TemplateSearch {
 }  // namespace
 
 constexpr int kShuffles = 10;
+constexpr int kMinZ = -3;
 
 int main() {
   std::array<SymbolicPolynomial, 3> equations;
@@ -272,16 +292,7 @@ int main() {
   std::uniform_int_distribution<uint64_t> dist(1, kPrime - 1);
   std::array<uint64_t, 36> h;
   for (uint64_t& v : h) v = dist(rng);
-  std::array<std::vector<std::pair<Monomial, uint64_t>>, 3> numeric;
-  for (int k = 0; k < 3; ++k) {
-    for (const auto& [m, coeff] : equations[k]) {
-      uint64_t value = 0;
-      for (const auto& [idx, factor] : coeff) {
-        value = (value + MulMod(h[idx], ToField(factor))) % kPrime;
-      }
-      if (value != 0) numeric[k].push_back({m, value});
-    }
-  }
+  const auto numeric = Evaluate(equations, h);
 
   TemplateSearch search(equations, numeric);
   for (int k = 0; k < 3; ++k) {
@@ -291,20 +302,23 @@ int main() {
   }
 
   // Expand: every multiple of an equation by P^a Pb^b z^c whose monomials
-  // all lie in the box {a + b <= max_degree, c <= max_z}; take the feasible
-  // box with the fewest rows.
+  // all lie in the box {a + b <= max_degree, kMinZ <= c <= max_z}; take the
+  // feasible box with the fewest rows. z is invertible on the solutions (none
+  // has z = 0), so negative powers of z are allowed: they make the template
+  // much smaller.
   std::vector<Row> rows;
-  for (int max_degree = 3; max_degree <= 10; ++max_degree) {
-    for (int max_z = 4; max_z <= 10; ++max_z) {
+  for (int max_degree = 3; max_degree <= 8; ++max_degree) {
+    for (int max_z = 4; max_z <= 8; ++max_z) {
       std::vector<Row> box;
       for (int k = 0; k < 3; ++k) {
         for (int a = 0; a <= max_degree; ++a) {
           for (int b = 0; a + b <= max_degree; ++b) {
-            for (int c = 0; c <= max_z; ++c) {
+            for (int c = kMinZ - 4; c <= max_z; ++c) {
               bool inside = true;
               for (const auto& [m, coeff] : numeric[k]) {
                 const Monomial t = m * Monomial{a, b, c};
-                inside = inside && t.degree() <= max_degree && t.z <= max_z;
+                inside = inside && t.degree() <= max_degree && t.z <= max_z &&
+                         t.z >= kMinZ;
               }
               if (inside) box.push_back({k, Monomial{a, b, c}});
             }
@@ -402,24 +416,17 @@ int main() {
                "reducible, %zu basis\n",
                kept.size(), excess_pivots.size(), all_excess.size(),
                search.reducible().size(), kBasis.size());
-  if (excess_pivots.size() != all_excess.size() ||
-      kept.size() != excess_pivots.size() + search.reducible().size()) {
+  // Excess columns that are not pivots are combinations of the pivot ones
+  // (checked on a second instance below), so they can be dropped.
+  if (kept.size() != excess_pivots.size() + search.reducible().size()) {
     std::fprintf(stderr, "template is not square with full-rank excess block\n");
     return 1;
   }
   // Check genericity on a second random instance.
   {
-    std::array<std::vector<std::pair<Monomial, uint64_t>>, 3> numeric2;
-    for (int k = 0; k < 3; ++k) {
-      for (const auto& [m, coeff] : equations[k]) {
-        uint64_t value = 0;
-        for (const auto& [idx, factor] : coeff) {
-          value = (value + MulMod(dist(rng), ToField(factor))) % kPrime;
-          (void)idx;
-        }
-        numeric2[k].push_back({m, value});
-      }
-    }
+    std::array<uint64_t, 36> h2;
+    for (uint64_t& v : h2) v = dist(rng);
+    const auto numeric2 = Evaluate(equations, h2);
     TemplateSearch check(equations, numeric2);
     std::vector<Monomial> pivots2;
     if (!check.Feasible(kept, &pivots2) || pivots2 != excess_pivots) {
@@ -497,6 +504,12 @@ int main() {
     for (const auto& [m, coeff] : equations[kept[i].equation]) {
       const Monomial t = m * kept[i].multiplier;
       auto it = column_index.find(t);
+      if (it == column_index.end() &&
+          std::find(all_excess.begin(), all_excess.end(), t) !=
+              all_excess.end()) {
+        ++j;  // a dropped (dependent) excess column
+        continue;
+      }
       if (it == column_index.end()) {
         std::fprintf(stderr, "internal error: monomial without column\n");
         return 1;

@@ -104,7 +104,7 @@ Pose2 Polish(const Matrix8d& M, Pose2 pose, int max_iterations) {
     Eigen::Matrix3d H;
     SdWlsCostDerivatives(M, pose, &g, &H);
     const Eigen::Vector3d step = H.fullPivLu().solve(-g);
-    if (!step.allFinite() || step.norm() > 0.1) break;  // not converging
+    if (!step.allFinite() || step.norm() > 0.5) break;  // not converging
     pose.x += step(0);
     pose.y += step(1);
     pose.theta = WrapAngle(pose.theta + step(2));
@@ -125,6 +125,9 @@ bool SdWlsOptions::IsValid(std::string* error) const {
   }
   if (!(real_root_tolerance > 0.0 && real_root_tolerance < 1.0)) {
     return fail("real_root_tolerance must be in (0, 1)");
+  }
+  if (!(stationary_tolerance > 0.0 && stationary_tolerance < 1.0)) {
+    return fail("stationary_tolerance must be in (0, 1)");
   }
   if (!(duplicate_tolerance > 0.0 && duplicate_tolerance < 1.0)) {
     return fail("duplicate_tolerance must be in (0, 1)");
@@ -170,6 +173,7 @@ int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
     point.pose = Polish(Ms, root, options.max_polish_iterations);
     point.polynomial_residual =
         RelativeGradient(Ms, point.pose, &gradient, &hessian);
+    if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
     point.cost = SdWlsCost(M, point.pose);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> curvature(
         hessian, Eigen::EigenvaluesOnly);

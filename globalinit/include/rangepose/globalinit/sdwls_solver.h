@@ -31,11 +31,15 @@ struct SdWlsOptions {
   // Translate and scale the data to unit spread before solving, and map the
   // answer back. Default true; turn off only to test the raw solver.
   bool normalize = true;
-  // Maximum Newton steps on (13) to polish each real root. Default 6.
-  int max_polish_iterations = 6;
-  // A complex root is treated as real when ||z| - 1| and
-  // |Pb - conj(P)| / (1 + |P|) are below this (before polishing). Default 1e-3.
-  double real_root_tolerance = 1e-3;
+  // Maximum Newton steps on (13) to polish each root. Default 8.
+  int max_polish_iterations = 8;
+  // Roots with ||z| - 1| and |Pb - conj(P)| / (1 + |P|) below this are
+  // projected to the reals and polished; ill-conditioned data can move real
+  // roots well off the unit circle, so this is loose. Default 0.1.
+  double real_root_tolerance = 0.1;
+  // A polished root is kept as a real stationary point only when the
+  // relative gradient residual (14a-b) is below this. Default 1e-8.
+  double stationary_tolerance = 1e-8;
   // Polished roots closer than this (relative, in normalised units) are
   // merged. Default 1e-7.
   double duplicate_tolerance = 1e-7;
