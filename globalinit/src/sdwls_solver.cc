@@ -18,8 +18,7 @@ namespace {
 namespace tmpl = internal::sdwls_template;
 using Complex = std::complex<double>;
 using Matrix8c = Eigen::Matrix<Complex, 8, 8>;
-using MatrixXc = Eigen::Matrix<Complex, Eigen::Dynamic, Eigen::Dynamic>;
-using ActionMatrix = Eigen::Matrix<Complex, tmpl::kNumBasis, tmpl::kNumBasis>;
+using ActionMatrix = Eigen::Matrix<double, tmpl::kNumBasis, tmpl::kNumBasis>;
 
 // [m;1] = T n with n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1] (SOLVER_NOTES.md):
 // q1 + i q2 = P / z, q1 - i q2 = Pb z, x + iy = P, c + is = z.
@@ -37,40 +36,40 @@ Matrix8c ToricChangeOfVariables() {
   return T;
 }
 
-// The action matrix of multiplication by z in the quotient ring, from the
-// elimination template. Returns false on numerical failure.
+// The real action matrix of multiplication by cos(theta) in the quotient
+// ring, from the elimination template (tools/generate_sdwls_template.cc).
+// Returns false on numerical failure.
 bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
   static const Matrix8c T = ToricChangeOfVariables();
   const Matrix8c H = T.transpose() * M.cast<Complex>() * T;  // F = 1/2 n^T H n
 
-  // Coefficients of the three equations as linear forms in H.
+  // Coefficients of f0 = dF/dP, f1 = dF/dPb, f2 = z dF/dz.
   Complex coefficients[3][32] = {};
   for (const tmpl::CoefficientTerm& t : tmpl::kCoefficientTerms) {
     coefficients[t.equation][t.coefficient] +=
         static_cast<double>(t.factor) * H(t.h_row, t.h_col);
   }
-
-  MatrixXc C = MatrixXc::Zero(tmpl::kNumRows, tmpl::kNumColumns);
-  for (const tmpl::TemplateEntry& e : tmpl::kTemplateEntries) {
-    C(e.row, e.column) = coefficients[e.equation][e.coefficient];
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(tmpl::kNumRows, tmpl::kNumColumns);
+  for (const tmpl::TemplateTerm& t : tmpl::kTemplateTerms) {
+    const Complex& c = coefficients[t.equation][t.coefficient];
+    C(t.row, t.column) += t.factor * (t.part == 0 ? c.real() : c.imag());
   }
   // [C_E C_R] [e; r] + C_B b = 0 on the solutions: eliminate the excess and
-  // reducible monomials, r = -X_R b.
-  Eigen::PartialPivLU<MatrixXc> lu(C.leftCols(tmpl::kNumRows));
-  const MatrixXc X = lu.solve(C.rightCols(tmpl::kNumBasis));
+  // reducible functions, [e; r] = -X b.
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu(C.leftCols(tmpl::kNumRows));
+  const Eigen::MatrixXd X = lu.solve(C.rightCols(tmpl::kNumBasis));
   if (!X.allFinite()) return false;
 
   action->setZero();
   constexpr int kFirstBasisColumn = tmpl::kNumExcess + tmpl::kNumReducible;
-  for (int j = 0; j < tmpl::kNumBasis; ++j) {
-    const int column = tmpl::kActionColumn[j];
-    if (column < kFirstBasisColumn) {
-      action->row(j) = -X.row(column);
+  for (const tmpl::ActionTerm& t : tmpl::kActionTerms) {
+    if (t.column < kFirstBasisColumn) {
+      action->row(t.basis) -= t.factor * X.row(t.column);
     } else {
-      (*action)(j, column - kFirstBasisColumn) = 1.0;
+      (*action)(t.basis, t.column - kFirstBasisColumn) += t.factor;
     }
   }
-  return true;
+  return action->allFinite();
 }
 
 // max_k |g_k| / (|J|^T |M| |m|)_k: the gradient of (13), i.e. 2 x (14a-b),
@@ -146,25 +145,33 @@ int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
 
   ActionMatrix action;
   if (!BuildActionMatrix(Ms, &action)) return -1;
-  Eigen::ComplexEigenSolver<ActionMatrix> eigen(action, true);
+  Eigen::EigenSolver<ActionMatrix> eigen(action, true);
   if (eigen.info() != Eigen::Success) return -1;
 
   for (int k = 0; k < tmpl::kNumBasis; ++k) {
-    const Complex z = eigen.eigenvalues()(k);
+    // Real solutions give real eigenvalues (cos(theta)) with real
+    // eigenvectors; nearly real pairs are projected and polished too.
+    const Complex lambda = eigen.eigenvalues()(k);
+    if (std::abs(lambda.imag()) > options.real_root_tolerance) continue;
+    if (lambda.imag() < 0.0) continue;  // one of a conjugate pair
     const auto v = eigen.eigenvectors().col(k);
-    const Complex one = v(tmpl::kBasisIndexOne);
-    if (std::abs(one) < 1e-300 * v.cwiseAbs().maxCoeff()) continue;
-    const Complex P = v(tmpl::kBasisIndexP) / one;
-    const Complex Pb = v(tmpl::kBasisIndexPb) / one;
-    if (!std::isfinite(std::abs(P)) || !std::isfinite(std::abs(Pb))) continue;
-    // Real solutions: |z| = 1 and Pb = conj(P).
-    if (std::abs(std::abs(z) - 1.0) > options.real_root_tolerance) continue;
-    if (std::abs(Pb - std::conj(P)) >
-        options.real_root_tolerance * (1.0 + std::abs(P))) {
+    const Complex one = v(tmpl::kBasisOne);
+    if (!(std::abs(one) > 1e-300)) continue;
+    auto value = [&](int index, double factor) {
+      return (factor * v(index) / one).real();
+    };
+    const double x = 0.5 * value(tmpl::kBasisRP, tmpl::kFactorRP);
+    const double y = -0.5 * value(tmpl::kBasisSP, tmpl::kFactorSP);
+    const double c = 0.5 * value(tmpl::kBasisRZ, tmpl::kFactorRZ);
+    const double s = -0.5 * value(tmpl::kBasisSZ, tmpl::kFactorSZ);
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(c) ||
+        !std::isfinite(s)) {
       continue;
     }
-    const Complex p = 0.5 * (P + std::conj(Pb));
-    Pose2 root{p.real(), p.imag(), std::arg(z)};
+    if (std::abs(std::hypot(c, s) - 1.0) > options.real_root_tolerance) {
+      continue;  // not on the unit circle: a complex solution
+    }
+    Pose2 root{x, y, std::atan2(s, c)};
 
     SdWlsStationaryPoint point;
     Eigen::Vector3d gradient;

@@ -3,10 +3,12 @@
 //
 // Finds all 28 complex stationary points of the SD-WLS cost (13) at once, by
 // an action-matrix (elimination template) method on the first-order conditions
-// (14a-c) written in complex ("toric") coordinates P = x + iy, Pb = x - iy,
-// z = c + is. The real ones (|z| = 1, Pb = conj(P)) are polished by Newton
-// steps on (13) and returned with their costs, lowest first; the first is the
-// global minimum of (13).
+// (14a-c) written in toric coordinates P = x + iy, Pb = x - iy, z = c + is.
+// The template is built on real functions of conjugation-symmetric monomials,
+// so the 117 x 145 elimination and the 28 x 28 eigenproblem (multiplication by
+// cos(theta)) are real; real solutions are real eigenvalues. Each is polished
+// by Newton steps on (13) and returned with its cost, lowest first; the first
+// is the global minimum of (13).
 //
 // Usage:
 //   std::vector<rangepose::RangeMeasurement> ms = ...;  // N >= 3
@@ -33,9 +35,10 @@ struct SdWlsOptions {
   bool normalize = true;
   // Maximum Newton steps on (13) to polish each root. Default 8.
   int max_polish_iterations = 8;
-  // Roots with ||z| - 1| and |Pb - conj(P)| / (1 + |P|) below this are
-  // projected to the reals and polished; ill-conditioned data can move real
-  // roots well off the unit circle, so this is loose. Default 0.1.
+  // Eigenvalues of the action matrix with |imaginary part| below this, and
+  // roots with |c^2 + s^2 - 1| below it, are projected to the reals and
+  // polished (a simple real root stays exactly real in real arithmetic; this
+  // catches nearly double roots). Default 0.1.
   double real_root_tolerance = 0.1;
   // A polished root is kept as a real stationary point only when the
   // relative gradient residual (14a-b) is below this. Default 1e-8.
@@ -65,7 +68,7 @@ struct SdWlsResult {
   double cost = 0.0;  // (13) at pose.
   // Every real stationary point found, lowest cost first.
   std::vector<SdWlsStationaryPoint> stationary_points;
-  int num_complex_solutions = 0;  // eigenvalues of the action matrix (28).
+  int num_complex_solutions = 0;  // solutions of (14), real or not (28).
   int num_real_solutions = 0;     // stationary_points.size().
 };
 
