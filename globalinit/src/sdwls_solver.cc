@@ -16,6 +16,9 @@ namespace rangepose {
 namespace {
 
 namespace tmpl = internal::sdwls_template;
+
+// Roots kept after polishing on M, before the residual-based polish.
+constexpr double kLooseAcceptTolerance = 1e-4;
 using Complex = std::complex<double>;
 using Matrix8c = Eigen::Matrix<Complex, 8, 8>;
 using ActionMatrix = Eigen::Matrix<double, tmpl::kNumBasis, tmpl::kNumBasis>;
@@ -134,8 +137,14 @@ bool SdWlsOptions::IsValid(std::string* error) const {
   return true;
 }
 
-int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
-                          std::vector<SdWlsStationaryPoint>* points) {
+namespace {
+
+// The real stationary points of 1/2 [m;1]^T M [m;1]; roots whose polished
+// relative gradient is below `accept_tolerance` are kept.
+int StationaryPointsOfDataMatrix(const Matrix8d& M,
+                                 const SdWlsOptions& options,
+                                 double accept_tolerance,
+                                 std::vector<SdWlsStationaryPoint>* points) {
   points->clear();
   if (!M.allFinite()) return -1;
   // The roots do not depend on the scale of M; keep the coefficients O(1).
@@ -147,6 +156,8 @@ int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
   if (!BuildActionMatrix(Ms, &action)) return -1;
   Eigen::EigenSolver<ActionMatrix> eigen(action, true);
   if (eigen.info() != Eigen::Success) return -1;
+  const Eigen::Matrix<Complex, tmpl::kNumBasis, tmpl::kNumBasis> vectors =
+      eigen.eigenvectors();  // returned by value
 
   for (int k = 0; k < tmpl::kNumBasis; ++k) {
     // Real solutions give real eigenvalues (cos(theta)) with real
@@ -154,7 +165,7 @@ int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
     const Complex lambda = eigen.eigenvalues()(k);
     if (std::abs(lambda.imag()) > options.real_root_tolerance) continue;
     if (lambda.imag() < 0.0) continue;  // one of a conjugate pair
-    const auto v = eigen.eigenvectors().col(k);
+    const auto v = vectors.col(k);
     const Complex one = v(tmpl::kBasisOne);
     if (!(std::abs(one) > 1e-300)) continue;
     auto value = [&](int index, double factor) {
@@ -180,7 +191,7 @@ int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
     point.pose = Polish(Ms, root, options.max_polish_iterations);
     point.polynomial_residual =
         RelativeGradient(Ms, point.pose, &gradient, &hessian);
-    if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
+    if (!(point.polynomial_residual < accept_tolerance)) continue;
     point.cost = SdWlsCost(M, point.pose);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> curvature(
         hessian, Eigen::EigenvaluesOnly);
@@ -211,7 +222,159 @@ int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
   return tmpl::kNumBasis;
 }
 
+}  // namespace
+
+int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
+                          std::vector<SdWlsStationaryPoint>* points) {
+  return StationaryPointsOfDataMatrix(M, options, options.stationary_tolerance,
+                                      points);
+}
+
 namespace {
+
+// The SD-WLS cost (13) evaluated from the residuals themselves (no lifting),
+// so that it keeps full precision when the cost is near zero or the robots
+// are far from their frames' origins. W = R'^-1 (eq. 22).
+class ResidualModel {
+ public:
+  ResidualModel(const std::vector<RangeMeasurement>& measurements,
+                const Eigen::MatrixXd* range_covariance)
+      : measurements_(measurements) {
+    const Eigen::Index n = static_cast<Eigen::Index>(measurements.size());
+    z_sq_.resize(n);
+    weights_.resize(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const RangeMeasurement& m = measurements[i];
+      const double variance = range_covariance != nullptr
+                                  ? (*range_covariance)(i, i)
+                                  : m.sigma * m.sigma;
+      z_sq_(i) = SquaredRangeMeasurement(m.range, variance);
+      weights_(i) = 1.0 / SquaredRangeVariance(m.range, variance);
+    }
+    if (range_covariance != nullptr) {
+      Eigen::VectorXd ranges(n);
+      for (Eigen::Index i = 0; i < n; ++i) ranges(i) = measurements[i].range;
+      llt_.compute(SquaredRangeCovariance(ranges, *range_covariance));
+      full_ = true;
+    }
+  }
+
+  // Cost (13), and its gradient and Hessian in (x, y, theta). Returns the
+  // gradient relative to the magnitude of its terms (2 x (14a-b)).
+  double Evaluate(const Pose2& pose, double* cost, Eigen::Vector3d* gradient,
+                  Eigen::Matrix3d* hessian) const {
+    const Eigen::Index n = z_sq_.size();
+    const Eigen::Matrix2d C = pose.rotation();
+    Eigen::Matrix2d JC;
+    JC << -C(1, 0), -C(1, 1), C(0, 0), C(0, 1);  // J C
+    const Eigen::Vector2d p = pose.translation();
+    Eigen::VectorXd e(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const RangeMeasurement& m = measurements_[i];
+      e(i) = (p + C * m.v - m.u).squaredNorm() - z_sq_(i);
+    }
+    const Eigen::VectorXd We =
+        full_ ? Eigen::VectorXd(llt_.solve(e))
+              : Eigen::VectorXd(weights_.cwiseProduct(e));
+    *cost = 0.5 * e.dot(We);
+    gradient->setZero();
+    hessian->setZero();
+    Eigen::Vector3d scale = Eigen::Vector3d::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const RangeMeasurement& m = measurements_[i];
+      const Eigen::Vector2d Cv = C * m.v;
+      const Eigen::Vector2d w = p + Cv - m.u;
+      const Eigen::Vector2d JCv = JC * m.v;
+      Eigen::Vector3d de;  // eq. (14): d e_i / d(p, theta)
+      de << 2.0 * w, 2.0 * w.dot(JCv);
+      *gradient += We(i) * de;
+      // Second derivatives of e_i.
+      Eigen::Matrix3d d2e = Eigen::Matrix3d::Zero();
+      d2e(0, 0) = d2e(1, 1) = 2.0;
+      d2e.block<2, 1>(0, 2) = 2.0 * JCv;
+      d2e.block<1, 2>(2, 0) = 2.0 * JCv.transpose();
+      d2e(2, 2) = 2.0 * (JCv.squaredNorm() - w.dot(Cv));
+      *hessian += We(i) * d2e;
+      // Magnitude of the terms: |W e| and the parts of e_i.
+      const double magnitude =
+          std::abs(We(i)) +
+          weights_(i) * ((p - m.u).squaredNorm() + Cv.squaredNorm() +
+                         std::abs(z_sq_(i)));
+      scale += magnitude * de.cwiseAbs();
+    }
+    if (full_) {
+      // Gauss-Newton part through the whitened Jacobian.
+      Eigen::MatrixXd D(n, 3);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const RangeMeasurement& m = measurements_[i];
+        const Eigen::Vector2d w = p + C * m.v - m.u;
+        D.row(i) << 2.0 * w.x(), 2.0 * w.y(), 2.0 * w.dot(JC * m.v);
+      }
+      *hessian += D.transpose() * llt_.solve(D);
+    } else {
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const RangeMeasurement& m = measurements_[i];
+        const Eigen::Vector2d w = p + C * m.v - m.u;
+        Eigen::Vector3d de;
+        de << 2.0 * w, 2.0 * w.dot(JC * m.v);
+        *hessian += weights_(i) * de * de.transpose();
+      }
+    }
+    double relative = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      relative = std::max(relative, std::abs((*gradient)(k)) /
+                                        std::max(scale(k), 1e-300));
+    }
+    return relative;
+  }
+
+  // Newton steps on the residual form of (13); fills cost, residual and
+  // curvature of `point`.
+  void Refine(int max_iterations, SdWlsStationaryPoint* point) const {
+    double cost = 0.0;
+    Eigen::Vector3d g;
+    Eigen::Matrix3d H;
+    double residual = Evaluate(point->pose, &cost, &g, &H);
+    for (int it = 0; it < max_iterations && residual > 1e-15; ++it) {
+      const Eigen::Vector3d step = H.fullPivLu().solve(-g);
+      if (!step.allFinite()) break;
+      // Backtrack on the relative gradient: near a nearly double root a full
+      // Newton step can overshoot.
+      bool improved = false;
+      for (double fraction = 1.0; fraction > 0.1 && !improved; fraction *= 0.5) {
+        Pose2 next = point->pose;
+        next.x += fraction * step(0);
+        next.y += fraction * step(1);
+        next.theta = WrapAngle(next.theta + fraction * step(2));
+        double next_cost = 0.0;
+        Eigen::Vector3d next_g;
+        Eigen::Matrix3d next_H;
+        const double next_residual =
+            Evaluate(next, &next_cost, &next_g, &next_H);
+        if (next_residual < residual) {
+          point->pose = next;
+          residual = next_residual;
+          cost = next_cost;
+          g = next_g;
+          H = next_H;
+          improved = true;
+        }
+      }
+      if (!improved) break;
+    }
+    point->cost = cost;
+    point->polynomial_residual = residual;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> curvature(
+        H, Eigen::EigenvaluesOnly);
+    point->is_minimum = curvature.eigenvalues()(0) > 0.0;
+  }
+
+ private:
+  const std::vector<RangeMeasurement>& measurements_;
+  Eigen::VectorXd z_sq_, weights_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  bool full_ = false;
+};
 
 // Translation and scale that bring the data to unit spread (applied to u,
 // v and the ranges), and the inverse map of the answer.
@@ -289,14 +452,48 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
     M = SdWlsDataMatrix(normalized);
   }
 
-  result.num_complex_solutions =
-      SdWlsStationaryPoints(M, options, &result.stationary_points);
+  // Roots polished on M first (cheap), then on the residuals themselves:
+  // the lifted form loses digits to cancellation near zero cost.
+  std::vector<SdWlsStationaryPoint> candidates;
+  result.num_complex_solutions = StationaryPointsOfDataMatrix(
+      M, options, kLooseAcceptTolerance, &candidates);
   if (result.num_complex_solutions < 0) {
     result.status = Status::SolverFailure(
         "the SD-WLS elimination template is numerically singular; the "
         "motion may be degenerate (e.g. the robots move in rigid formation)");
     return result;
   }
+  const Eigen::MatrixXd normalized_covariance =
+      range_covariance != nullptr
+          ? Eigen::MatrixXd(*range_covariance /
+                            (normalization.length * normalization.length))
+          : Eigen::MatrixXd();
+  const ResidualModel model(
+      normalized, range_covariance != nullptr ? &normalized_covariance : nullptr);
+  for (SdWlsStationaryPoint& point : candidates) {
+    model.Refine(options.max_polish_iterations, &point);
+    if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
+    bool duplicate = false;
+    for (SdWlsStationaryPoint& other : result.stationary_points) {
+      const double distance =
+          std::hypot(other.pose.x - point.pose.x,
+                     other.pose.y - point.pose.y) +
+          std::abs(WrapAngle(other.pose.theta - point.pose.theta));
+      if (distance < options.duplicate_tolerance *
+                         (1.0 + point.pose.translation().norm())) {
+        duplicate = true;
+        if (point.polynomial_residual < other.polynomial_residual) {
+          other = point;
+        }
+        break;
+      }
+    }
+    if (!duplicate) result.stationary_points.push_back(point);
+  }
+  std::sort(result.stationary_points.begin(), result.stationary_points.end(),
+            [](const SdWlsStationaryPoint& a, const SdWlsStationaryPoint& b) {
+              return a.cost < b.cost;
+            });
   for (SdWlsStationaryPoint& point : result.stationary_points) {
     point.pose = normalization.Unapply(point.pose);
   }

@@ -33,8 +33,9 @@ struct SdWlsOptions {
   // Translate and scale the data to unit spread before solving, and map the
   // answer back. Default true; turn off only to test the raw solver.
   bool normalize = true;
-  // Maximum Newton steps on (13) to polish each root. Default 8.
-  int max_polish_iterations = 8;
+  // Maximum Newton steps on (13) to polish each root, first on the lifted
+  // form, then on the residuals (most roots need 2-3). Default 20.
+  int max_polish_iterations = 20;
   // Eigenvalues of the action matrix with |imaginary part| below this, and
   // roots with |c^2 + s^2 - 1| below it, are projected to the reals and
   // polished (a simple real root stays exactly real in real arithmetic; this
@@ -44,8 +45,8 @@ struct SdWlsOptions {
   // relative gradient residual (14a-b) is below this. Default 1e-8.
   double stationary_tolerance = 1e-8;
   // Polished roots closer than this (relative, in normalised units) are
-  // merged. Default 1e-7.
-  double duplicate_tolerance = 1e-7;
+  // merged. Default 1e-6.
+  double duplicate_tolerance = 1e-6;
 
   bool IsValid(std::string* error) const;
 };

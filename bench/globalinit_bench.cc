@@ -1,0 +1,132 @@
+// Timings of the SD-WLS solver (Trawny & Roumeliotis, ICRA 2010, Sec. IV),
+// the linear 5-distance baseline, and the floor set by a 28 x 28 real
+// eigenvalue problem (the action matrix has 28 eigenvalues, Prop. 1).
+// Instances are generated outside the timed loop; each iteration takes the
+// next of a few pre-generated ones so no single instance is cached.
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Eigenvalues>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "globalinit/test_instances.h"
+#include "rangepose/globalinit/linear_five_distance.h"
+#include "rangepose/globalinit/sdwls_solver.h"
+
+namespace rangepose {
+namespace {
+
+constexpr int kNumInstances = 8;
+
+std::vector<testing::Instance> MakeInstances(int n, bool full_covariance,
+                                             int count) {
+  std::vector<testing::Instance> instances;
+  for (int k = 0; k < count; ++k) {
+    testing::InstanceOptions options;
+    options.num_measurements = n;
+    options.sigma = 0.05;  // the paper's experiment (Sec. VI).
+    options.full_covariance = full_covariance;
+    instances.push_back(testing::GenerateInstance(options, 1000 + k));
+  }
+  return instances;
+}
+
+// Fewer instances for the large N, to keep setup time and memory modest.
+int InstanceCount(int n) { return n >= 10000 ? 2 : kNumInstances; }
+
+void BM_SdWlsSolve(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<testing::Instance> instances =
+      MakeInstances(n, false, InstanceCount(n));
+  size_t k = 0;
+  double real_solutions = 0.0;
+  for (auto _ : state) {
+    SdWlsResult result = SolveSdWls(instances[k].measurements);
+    benchmark::DoNotOptimize(result);
+    if (!result.status.ok()) {
+      state.SkipWithError(result.status.ToString().c_str());
+      break;
+    }
+    real_solutions += result.num_real_solutions;
+    k = (k + 1) % instances.size();
+  }
+  state.counters["real_solutions"] =
+      benchmark::Counter(real_solutions, benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_SdWlsSolve)
+    ->Arg(3)
+    ->Arg(5)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_SdWlsSolveFullCovariance(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<testing::Instance> instances =
+      MakeInstances(n, true, InstanceCount(n));
+  size_t k = 0;
+  for (auto _ : state) {
+    SdWlsResult result =
+        SolveSdWls(instances[k].measurements, instances[k].range_covariance);
+    benchmark::DoNotOptimize(result);
+    if (!result.status.ok()) {
+      state.SkipWithError(result.status.ToString().c_str());
+      break;
+    }
+    k = (k + 1) % instances.size();
+  }
+}
+BENCHMARK(BM_SdWlsSolveFullCovariance)
+    ->Arg(5)
+    ->Arg(50)
+    ->Arg(500)
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_Linear5(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<testing::Instance> instances =
+      MakeInstances(n, false, kNumInstances);
+  size_t k = 0;
+  for (auto _ : state) {
+    LinearFiveDistanceResult result =
+        SolveLinearFiveDistance(instances[k].measurements);
+    benchmark::DoNotOptimize(result);
+    if (!result.status.ok()) {
+      state.SkipWithError(result.status.ToString().c_str());
+      break;
+    }
+    k = (k + 1) % instances.size();
+  }
+}
+BENCHMARK(BM_Linear5)->Arg(5)->Unit(benchmark::kMicrosecond);
+
+// The floor of any action-matrix solver of (14): eigenvalues of a 28 x 28
+// real matrix, without eigenvectors.
+void BM_Eigen28x28RealEigenvalues(benchmark::State& state) {
+  using Matrix28d = Eigen::Matrix<double, 28, 28>;
+  std::mt19937_64 rng(42);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<Matrix28d> matrices(kNumInstances);
+  for (Matrix28d& m : matrices) {
+    for (int i = 0; i < 28; ++i) {
+      for (int j = 0; j < 28; ++j) m(i, j) = normal(rng);
+    }
+  }
+  Eigen::EigenSolver<Matrix28d> solver;
+  size_t k = 0;
+  for (auto _ : state) {
+    solver.compute(matrices[k], /*computeEigenvectors=*/false);
+    benchmark::DoNotOptimize(solver.eigenvalues().data());
+    benchmark::ClobberMemory();
+    k = (k + 1) % matrices.size();
+  }
+}
+BENCHMARK(BM_Eigen28x28RealEigenvalues)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace rangepose
+
+BENCHMARK_MAIN();

@@ -1,0 +1,579 @@
+// Tests of the SD-WLS solver (Trawny & Roumeliotis, ICRA 2010, Sec. IV) on
+// seeded random instances with ground truth: truth recovery without noise,
+// stationarity (14a-c) of every returned point, completeness (Morse count),
+// and invariance under rigid motions of either frame and under scaling.
+#include "rangepose/globalinit/sdwls_solver.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "globalinit/test_instances.h"
+
+namespace rangepose {
+namespace {
+
+using testing::GenerateInstance;
+using testing::Geometry;
+using testing::HeadingError;
+using testing::Instance;
+using testing::InstanceOptions;
+using testing::PositionError;
+using testing::ReferenceSdWls;
+using testing::SceneScale;
+
+constexpr double kTruthTolerance = 1e-9;  // relative position, abs. heading.
+
+SdWlsResult Solve(const Instance& inst) {
+  return inst.full_covariance
+             ? SolveSdWls(inst.measurements, inst.range_covariance)
+             : SolveSdWls(inst.measurements);
+}
+
+std::string Describe(const Pose2& p) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "(" << p.x << ", " << p.y << ", " << p.theta << ")";
+  return out.str();
+}
+
+// ---------------------------------------------------------------------------
+// Noise-free instances: the truth is recovered.
+
+struct NoiseFreeCase {
+  int n;
+  int seeds;
+  Geometry geometry;
+  bool full_covariance;
+};
+
+class NoiseFreeTest : public ::testing::TestWithParam<NoiseFreeCase> {};
+
+TEST_P(NoiseFreeTest, RecoversTruth) {
+  const NoiseFreeCase c = GetParam();
+  int failures = 0;
+  double worst_position = 0.0, worst_heading = 0.0;
+  for (int seed = 0; seed < c.seeds; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = c.n;
+    opt.geometry = c.geometry;
+    opt.full_covariance = c.full_covariance;
+    opt.sigma = 0.01;
+    opt.sigma_spread = 3.0;
+    opt.add_noise = false;
+    opt.unbiased_squared_ranges = true;  // the truth has zero cost.
+    const Instance inst = GenerateInstance(opt, 5000 + seed);
+    const SdWlsResult r = Solve(inst);
+    if (!r.status.ok()) {
+      ADD_FAILURE() << "N " << c.n << " seed " << 5000 + seed << ": "
+                    << r.status.ToString();
+      ++failures;
+      continue;
+    }
+    const double scale = SceneScale(inst.measurements);
+    const ReferenceSdWls ref(inst.measurements, inst.range_covariance);
+    // N = 3 has up to 6 zero-cost minima; the truth must be one of them.
+    // N > 3: the unique zero-cost point is the global minimum.
+    double best_pos = 1e300, best_head = 1e300;
+    const SdWlsStationaryPoint* match = nullptr;
+    if (c.n == 3) {
+      for (const SdWlsStationaryPoint& sp : r.stationary_points) {
+        const double e = PositionError(sp.pose, inst.truth) / scale +
+                         HeadingError(sp.pose, inst.truth);
+        if (e < best_pos + best_head) {
+          best_pos = PositionError(sp.pose, inst.truth) / scale;
+          best_head = HeadingError(sp.pose, inst.truth);
+          match = &sp;
+        }
+      }
+    } else {
+      best_pos = PositionError(r.pose, inst.truth) / scale;
+      best_head = HeadingError(r.pose, inst.truth);
+      match = r.stationary_points.empty() ? nullptr : &r.stationary_points[0];
+    }
+    worst_position = std::max(worst_position, best_pos);
+    worst_heading = std::max(worst_heading, best_head);
+    const bool ok = best_pos < kTruthTolerance && best_head < kTruthTolerance;
+    // ~zero cost: (13) of a relative residual 1e-8 is 1e-16 of the unit.
+    // The reported cost may err by the floor of the stationarity test.
+    const double zero_cost = 1e-16 * ref.CostUnit();
+    const bool zero =
+        match != nullptr && ref.Cost(match->pose) < zero_cost &&
+        std::abs(match->cost) < 1e-12 * ref.CostTermScale(match->pose);
+    if (!ok || !zero) {
+      ++failures;
+      ADD_FAILURE() << "N " << c.n << " seed " << 5000 + seed << ": truth "
+                    << Describe(inst.truth) << " returned "
+                    << (match ? Describe(match->pose) : "none")
+                    << " rel. position error " << best_pos << " heading error "
+                    << best_head << " cost " << (match ? match->cost : -1.0)
+                    << " (unit " << ref.CostUnit() << "), "
+                    << r.num_real_solutions << " real solutions";
+    }
+    if (c.n == 3) {
+      // The minimal problem (2) has 6 complex solutions; the non-real ones
+      // come in conjugate pairs, so 2, 4 or 6 are real (zero-cost points).
+      int zero_points = 0;
+      for (const SdWlsStationaryPoint& sp : r.stationary_points) {
+        if (ref.Cost(sp.pose) < zero_cost) ++zero_points;
+      }
+      EXPECT_TRUE(zero_points == 2 || zero_points == 4 || zero_points == 6)
+          << "N 3 seed " << 5000 + seed << ": " << zero_points
+          << " zero-cost stationary points";
+    }
+  }
+  std::printf(
+      "[ noise-free ] N %d %s%s: %d seeds, %d failures, worst rel. "
+      "position error %.3g, worst heading error %.3g\n",
+      c.n, c.geometry == Geometry::kWide ? "wide" : "random walk",
+      c.full_covariance ? " full R" : "", c.seeds, failures, worst_position,
+      worst_heading);
+  EXPECT_EQ(failures, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Sizes, NoiseFreeTest,
+    ::testing::Values(NoiseFreeCase{3, 100, Geometry::kRandomWalk, false},
+                      NoiseFreeCase{4, 100, Geometry::kRandomWalk, false},
+                      NoiseFreeCase{5, 100, Geometry::kRandomWalk, false},
+                      NoiseFreeCase{10, 100, Geometry::kRandomWalk, false},
+                      NoiseFreeCase{1000, 10, Geometry::kRandomWalk, false},
+                      NoiseFreeCase{3, 50, Geometry::kWide, false},
+                      NoiseFreeCase{5, 50, Geometry::kWide, false},
+                      NoiseFreeCase{5, 50, Geometry::kRandomWalk, true},
+                      NoiseFreeCase{10, 30, Geometry::kWide, true}),
+    [](const ::testing::TestParamInfo<NoiseFreeCase>& info) {
+      return "N" + std::to_string(info.param.n) +
+             (info.param.geometry == Geometry::kWide ? "_wide" : "_walk") +
+             (info.param.full_covariance ? "_full" : "_diag");
+    });
+
+// The low layer on M built from exact squared distances with unit weights.
+TEST(SdWlsStationaryPointsTest, ExactDataMatrixGivesTruth) {
+  for (int seed = 0; seed < 50; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 4 + seed % 5;
+    opt.add_noise = false;
+    const Instance inst = GenerateInstance(opt, 7000 + seed);
+    Matrix8d M = Matrix8d::Zero();
+    for (size_t i = 0; i < inst.measurements.size(); ++i) {
+      const RangeMeasurement& m = inst.measurements[i];
+      const Vector8d row = LiftedResidualRow(
+          m.u, m.v, inst.true_distances(i) * inst.true_distances(i));
+      M += row * row.transpose();
+    }
+    std::vector<SdWlsStationaryPoint> points;
+    const int count = SdWlsStationaryPoints(M, SdWlsOptions(), &points);
+    EXPECT_EQ(count, 28) << "seed " << 7000 + seed;
+    ASSERT_FALSE(points.empty()) << "seed " << 7000 + seed;
+    const double scale = SceneScale(inst.measurements);
+    EXPECT_LT(PositionError(points[0].pose, inst.truth) / scale,
+              kTruthTolerance)
+        << "seed " << 7000 + seed << " truth " << Describe(inst.truth)
+        << " got " << Describe(points[0].pose);
+    EXPECT_LT(HeadingError(points[0].pose, inst.truth), kTruthTolerance)
+        << "seed " << 7000 + seed;
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Every returned point is a stationary point of (13); the set is complete.
+
+// Index of a stationary point (number of negative Hessian eigenvalues), or
+// -1 when the Hessian is too close to singular to tell.
+int MorseIndex(const Matrix8d& M, const Pose2& pose, double length) {
+  Eigen::Vector3d g;
+  Eigen::Matrix3d H;
+  SdWlsCostDerivatives(M, pose, &g, &H);
+  // Make the units uniform (x, y in scene lengths).
+  const Eigen::Vector3d d(length, length, 1.0);
+  H = d.asDiagonal() * H * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);
+  const Eigen::Vector3d l = eig.eigenvalues();
+  if (l.cwiseAbs().minCoeff() < 1e-9 * l.cwiseAbs().maxCoeff()) return -1;
+  return static_cast<int>((l.array() < 0.0).count());
+}
+
+struct StationarityStats {
+  int instances = 0;
+  int points = 0;
+  int failures = 0;
+  int morse_failures = 0;
+  int morse_skipped = 0;
+  double worst_eq14 = 0.0;
+  double worst_fd = 0.0;
+  double worst_reported = 0.0;
+  double worst_cost_error = 0.0;  // relative to CostTermScale.
+  int negative_costs = 0;
+};
+
+void CheckStationaryPoints(const Instance& inst, uint64_t seed,
+                           StationarityStats* stats) {
+  const int n = static_cast<int>(inst.measurements.size());
+  const SdWlsResult r = Solve(inst);
+  ++stats->instances;
+  if (!r.status.ok()) {
+    ++stats->failures;
+    ADD_FAILURE() << "N " << n << " seed " << seed << ": "
+                  << r.status.ToString();
+    return;
+  }
+  const ReferenceSdWls ref(inst.measurements, inst.range_covariance);
+  Matrix8d M;
+  ASSERT_TRUE(
+      SdWlsDataMatrix(inst.measurements, inst.range_covariance, &M).ok());
+  const double length = SceneScale(inst.measurements);
+
+  EXPECT_EQ(r.num_complex_solutions, 28) << "seed " << seed;
+  EXPECT_EQ(r.num_real_solutions, static_cast<int>(r.stationary_points.size()));
+  ASSERT_FALSE(r.stationary_points.empty());
+  EXPECT_EQ(r.pose.x, r.stationary_points[0].pose.x);
+  EXPECT_EQ(r.pose.y, r.stationary_points[0].pose.y);
+  EXPECT_EQ(r.pose.theta, r.stationary_points[0].pose.theta);
+  EXPECT_EQ(r.cost, r.stationary_points[0].cost);
+
+  int morse_sum = 0;
+  bool morse_known = true;
+  bool instance_failed = false;
+  for (size_t k = 0; k < r.stationary_points.size(); ++k) {
+    const SdWlsStationaryPoint& sp = r.stationary_points[k];
+    ++stats->points;
+    if (k > 0) {
+      EXPECT_LE(r.stationary_points[k - 1].cost, sp.cost) << "not sorted";
+      for (size_t j = 0; j < k; ++j) {
+        const double d =
+            PositionError(sp.pose, r.stationary_points[j].pose) / length +
+            HeadingError(sp.pose, r.stationary_points[j].pose);
+        EXPECT_GT(d, 1e-9) << "seed " << seed << ": points " << j << " and "
+                           << k << " coincide";
+      }
+    }
+    // The reported cost is (13) at the pose.
+    // The reported cost is (13) at the pose, to 1e-9 relative or 1e-12 of
+    // the size of its terms (the floor of any floating-point evaluation is
+    // 1e-16 of it; zero-cost points need the floor).
+    const double cost = ref.Cost(sp.pose);
+    const double cost_error = std::abs(sp.cost - cost);
+    stats->worst_cost_error = std::max(stats->worst_cost_error,
+                                       cost_error / ref.CostTermScale(sp.pose));
+    if (sp.cost < 0.0) ++stats->negative_costs;
+    EXPECT_LE(cost_error, 1e-9 * cost + 1e-12 * ref.CostTermScale(sp.pose))
+        << "N " << n << " seed " << seed << " point " << k << " reported "
+        << sp.cost << " direct " << cost;
+
+    // (14a-b) from the measurements; (14c) holds as the pose stores theta.
+    const double eq14 = ref.RelativeEq14(sp.pose).maxCoeff();
+    // Central differences of SdWlsCost, relative to the gradient's term
+    // magnitudes |J|^T |M| |m| (rounding ~ eps L / h = 1e-10, truncation
+    // ~ (h / L)^2 = 1e-12 of it).
+    const double hx = 1e-6 * length, ht = 1e-6;
+    Eigen::Matrix<double, 8, 3> Jm;
+    Eigen::Vector3d g_fd;
+    for (int c = 0; c < 3; ++c) {
+      const double h = c < 2 ? hx : ht;
+      Pose2 a = sp.pose, b = sp.pose;
+      (c == 0 ? a.x : c == 1 ? a.y : a.theta) += h;
+      (c == 0 ? b.x : c == 1 ? b.y : b.theta) -= h;
+      g_fd(c) = (SdWlsCost(M, a) - SdWlsCost(M, b)) / (2 * h);
+      Jm.col(c) = (LiftPose(a) - LiftPose(b)) / (2 * h);
+    }
+    const Eigen::Vector3d g_scale =
+        Jm.cwiseAbs().transpose() * M.cwiseAbs() * LiftPose(sp.pose).cwiseAbs();
+    const double fd = g_fd.cwiseAbs().cwiseQuotient(g_scale).maxCoeff();
+    stats->worst_eq14 = std::max(stats->worst_eq14, eq14);
+    stats->worst_fd = std::max(stats->worst_fd, fd);
+    stats->worst_reported =
+        std::max(stats->worst_reported, sp.polynomial_residual);
+    if (!(eq14 < 1e-10) || !(fd < 1e-8) || !(sp.polynomial_residual < 1e-10)) {
+      instance_failed = true;
+      ADD_FAILURE() << "N " << n << " seed " << seed << " point " << k << " "
+                    << Describe(sp.pose) << " cost " << sp.cost
+                    << ": relative (14) residual " << eq14
+                    << ", finite-difference gradient " << fd
+                    << ", reported residual " << sp.polynomial_residual
+                    << " (unpolished " << sp.unpolished_residual << ")";
+    }
+    const int index = MorseIndex(M, sp.pose, length);
+    if (index < 0) {
+      morse_known = false;
+    } else {
+      morse_sum += index % 2 == 0 ? 1 : -1;
+      EXPECT_EQ(sp.is_minimum, index == 0)
+          << "seed " << seed << " point " << k << " index " << index;
+    }
+  }
+  if (instance_failed) ++stats->failures;
+  // F is coercive on R^2 x S^1 (quartic in p), so its stationary points
+  // satisfy sum (-1)^index = Euler characteristic = 0. A missed minimum or
+  // saddle breaks it.
+  if (!morse_known) {
+    ++stats->morse_skipped;
+  } else if (morse_sum != 0) {
+    ++stats->morse_failures;
+    std::ostringstream points;
+    for (const SdWlsStationaryPoint& sp : r.stationary_points) {
+      points << " " << Describe(sp.pose) << " idx "
+             << MorseIndex(M, sp.pose, length) << " cost " << sp.cost << ";";
+    }
+    ADD_FAILURE() << "N " << n << " seed " << seed << ": sum of (-1)^index "
+                  << morse_sum << " != 0 over " << r.num_real_solutions
+                  << " points, some stationary point is missing:"
+                  << points.str();
+  }
+}
+
+TEST(StationarityTest, EveryPointSatisfiesEq14) {
+  StationarityStats diag, full;
+  const int sizes[] = {3, 4, 5, 7, 10, 20, 50};
+  const double sigmas[] = {0.01, 0.05, 0.1, 0.2, 0.5};
+  int seed = 0;
+  for (int n : sizes) {
+    for (double sigma : sigmas) {
+      for (int rep = 0; rep < 6; ++rep, ++seed) {
+        InstanceOptions opt;
+        opt.num_measurements = n;
+        opt.sigma = sigma;
+        opt.sigma_spread = rep % 2 ? 3.0 : 1.0;
+        opt.geometry = rep % 3 == 2 ? Geometry::kWide : Geometry::kRandomWalk;
+        opt.full_covariance = false;
+        CheckStationaryPoints(GenerateInstance(opt, 20000 + seed), 20000 + seed,
+                              &diag);
+        opt.full_covariance = true;
+        CheckStationaryPoints(GenerateInstance(opt, 30000 + seed), 30000 + seed,
+                              &full);
+      }
+    }
+  }
+  for (const auto& [name, s] :
+       {std::pair<const char*, StationarityStats>{"diagonal", diag},
+        {"full", full}}) {
+    std::printf(
+        "[ stationarity ] %s: %d instances, %d points, %d failing "
+        "instances; worst relative (14) %.3g, worst FD gradient %.3g, worst "
+        "reported residual %.3g; Morse count failures %d (skipped %d); "
+        "worst reported-cost error %.3g of the term scale, %d negative "
+        "reported costs\n",
+        name, s.instances, s.points, s.failures, s.worst_eq14, s.worst_fd,
+        s.worst_reported, s.morse_failures, s.morse_skipped, s.worst_cost_error,
+        s.negative_costs);
+  }
+  EXPECT_EQ(diag.failures + full.failures, 0);
+  EXPECT_EQ(diag.morse_failures + full.morse_failures, 0);
+}
+
+// A generic symmetric PSD M (not from any measurements) also has 28 complex
+// stationary points (SOLVER_NOTES.md); the real ones satisfy the gradient
+// condition and the Morse count.
+TEST(SdWlsStationaryPointsTest, GenericDataMatrix) {
+  std::mt19937_64 rng(99);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  int morse_failures = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    Eigen::Matrix<double, 10, 8> A;
+    for (int i = 0; i < 10; ++i) {
+      for (int j = 0; j < 8; ++j) A(i, j) = normal(rng);
+    }
+    const Matrix8d M = A.transpose() * A;
+    std::vector<SdWlsStationaryPoint> points;
+    EXPECT_EQ(SdWlsStationaryPoints(M, SdWlsOptions(), &points), 28)
+        << "trial " << trial;
+    int morse_sum = 0;
+    bool known = true;
+    for (const SdWlsStationaryPoint& sp : points) {
+      Eigen::Vector3d g;
+      SdWlsCostDerivatives(M, sp.pose, &g);
+      const Vector8d m = LiftPose(sp.pose).cwiseAbs();
+      EXPECT_LT(g.cwiseAbs().maxCoeff(),
+                1e-10 * (M.cwiseAbs() * m).sum() * (1.0 + m.maxCoeff()))
+          << "trial " << trial << " " << Describe(sp.pose);
+      const int index = MorseIndex(M, sp.pose, 1.0);
+      if (index < 0) known = false;
+      morse_sum += index % 2 == 0 ? 1 : -1;
+    }
+    if (known && morse_sum != 0) ++morse_failures;
+  }
+  EXPECT_EQ(morse_failures, 0);
+}
+
+// ---------------------------------------------------------------------------
+// Invariance: moving either frame or scaling all lengths moves the answer
+// accordingly.
+
+std::vector<RangeMeasurement> MoveFrame1(std::vector<RangeMeasurement> ms,
+                                         const Pose2& t1) {
+  for (RangeMeasurement& m : ms) m.u = t1.Transform(m.u);
+  return ms;
+}
+
+std::vector<RangeMeasurement> MoveFrame2(std::vector<RangeMeasurement> ms,
+                                         const Pose2& t2) {
+  for (RangeMeasurement& m : ms) m.v = t2.Transform(m.v);
+  return ms;
+}
+
+std::vector<RangeMeasurement> Scale(std::vector<RangeMeasurement> ms,
+                                    double k) {
+  for (RangeMeasurement& m : ms) {
+    m.u *= k;
+    m.v *= k;
+    m.range *= k;
+    m.sigma *= k;
+  }
+  return ms;
+}
+
+struct Transformed {
+  const char* name;
+  std::vector<RangeMeasurement> measurements;
+  Eigen::MatrixXd covariance;
+  Pose2 expected;
+  double length;  // scene size of the transformed problem.
+};
+
+TEST(InvarianceTest, RigidMotionsAndScaling) {
+  int failures = 0, skipped = 0, compared = 0;
+  double worst_position = 0.0, worst_heading = 0.0;
+  for (int seed = 0; seed < 60; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 4 + seed % 12;
+    opt.sigma = 0.02 + 0.01 * (seed % 10);
+    opt.full_covariance = seed % 3 == 0;
+    opt.geometry = seed % 4 == 3 ? Geometry::kWide : Geometry::kRandomWalk;
+    const Instance inst = GenerateInstance(opt, 40000 + seed);
+    const SdWlsResult base = Solve(inst);
+    ASSERT_TRUE(base.status.ok()) << base.status.ToString();
+    ASSERT_FALSE(base.stationary_points.empty());
+    // A near tie between the two lowest minima could flip under rounding.
+    if (base.stationary_points.size() > 1) {
+      double second = -1.0;
+      for (size_t k = 1; k < base.stationary_points.size(); ++k) {
+        if (base.stationary_points[k].is_minimum) {
+          second = base.stationary_points[k].cost;
+          break;
+        }
+      }
+      if (second >= 0.0 && second - base.cost < 1e-6 * (base.cost + 1e-300)) {
+        ++skipped;
+        continue;
+      }
+    }
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> pos(-50.0, 50.0), ang(-M_PI, M_PI);
+    const Pose2 t1{pos(rng), pos(rng), ang(rng)};
+    const Pose2 t2{pos(rng), pos(rng), ang(rng)};
+    const Pose2 far1{1e4, 1e4, ang(rng)};
+    const Pose2 far2{-1e4, 1e4, ang(rng)};
+    const double L = SceneScale(inst.measurements);
+    const Eigen::MatrixXd& R = inst.range_covariance;
+    const double mm = 1e-3 / L;  // ranges of about 1 mm.
+    const Pose2 p = base.pose;
+    std::vector<Transformed> cases = {
+        {"frame1", MoveFrame1(inst.measurements, t1), R, t1.Compose(p), L},
+        {"frame2", MoveFrame2(inst.measurements, t2), R,
+         p.Compose(t2.Inverse()), L},
+        {"both", MoveFrame2(MoveFrame1(inst.measurements, t1), t2), R,
+         t1.Compose(p).Compose(t2.Inverse()), L},
+        {"offset_1e4", MoveFrame2(MoveFrame1(inst.measurements, far1), far2), R,
+         far1.Compose(p).Compose(far2.Inverse()), L},
+        {"scale_1mm", Scale(inst.measurements, mm), R * mm * mm,
+         Pose2{mm * p.x, mm * p.y, p.theta}, mm * L},
+        {"scale_1e3", Scale(inst.measurements, 1e3), R * 1e6,
+         Pose2{1e3 * p.x, 1e3 * p.y, p.theta}, 1e3 * L},
+    };
+    for (const Transformed& t : cases) {
+      const SdWlsResult r = inst.full_covariance
+                                ? SolveSdWls(t.measurements, t.covariance)
+                                : SolveSdWls(t.measurements);
+      ++compared;
+      if (!r.status.ok()) {
+        ++failures;
+        ADD_FAILURE() << t.name << " seed " << 40000 + seed << ": "
+                      << r.status.ToString();
+        continue;
+      }
+      const double dp = PositionError(r.pose, t.expected) / t.length;
+      const double dh = HeadingError(r.pose, t.expected);
+      worst_position = std::max(worst_position, dp);
+      worst_heading = std::max(worst_heading, dh);
+      // (13) is invariant; evaluated from the measurements (the reported
+      // cost's accuracy is checked in StationarityTest).
+      const ReferenceSdWls ref_base(inst.measurements, R);
+      const ReferenceSdWls ref_t(t.measurements, t.covariance);
+      const double base_cost = ref_base.Cost(base.pose);
+      const double cost = ref_t.Cost(r.pose);
+      const bool cost_ok =
+          std::abs(cost - base_cost) <=
+          1e-9 * base_cost + 1e-14 * ref_base.CostTermScale(base.pose);
+      if (!(dp < kTruthTolerance) || !(dh < kTruthTolerance) || !cost_ok) {
+        ++failures;
+        ADD_FAILURE() << t.name << " seed " << 40000 + seed << " N "
+                      << opt.num_measurements << ": expected "
+                      << Describe(t.expected) << " got " << Describe(r.pose)
+                      << " rel. position error " << dp << " heading error "
+                      << dh << " cost " << cost << " vs " << base_cost;
+      }
+    }
+  }
+  std::printf(
+      "[ invariance ] %d comparisons, %d failures, %d seeds skipped "
+      "(near-tied minima); worst rel. position %.3g, heading %.3g\n",
+      compared, failures, skipped, worst_position, worst_heading);
+  EXPECT_EQ(failures, 0);
+}
+
+// ---------------------------------------------------------------------------
+// Degenerate but valid input: no abort, and a clean status or a valid answer.
+
+TEST(DegenerateTest, RigidFormationDoesNotAbort) {
+  // u_i = R0 v_i + t0 for all i: the root count drops to 20 (SOLVER_NOTES).
+  for (int seed = 0; seed < 20; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 6;
+    opt.geometry = Geometry::kWide;
+    opt.add_noise = false;
+    Instance inst = GenerateInstance(opt, 50000 + seed);
+    const Pose2 formation{0.7, -1.2, 0.4};
+    for (RangeMeasurement& m : inst.measurements) {
+      m.u = formation.Transform(m.v);
+      m.range = (inst.truth.Transform(m.v) - m.u).norm();
+      if (!(m.range > 0.0)) m.range = 1.0;
+    }
+    const SdWlsResult r = SolveSdWls(inst.measurements);
+    if (r.status.ok()) {
+      ASSERT_FALSE(r.stationary_points.empty());
+      EXPECT_TRUE(std::isfinite(r.cost));
+      EXPECT_TRUE(std::isfinite(r.pose.x) && std::isfinite(r.pose.y) &&
+                  std::isfinite(r.pose.theta));
+    } else {
+      EXPECT_EQ(r.status.code(), StatusCode::kSolverFailure)
+          << r.status.ToString();
+      EXPECT_FALSE(r.status.message().empty());
+    }
+  }
+}
+
+TEST(DegenerateTest, ExtremeSigmasDoNotAbort) {
+  for (double sigma : {1e-12, 1e-8, 10.0, 1e3}) {
+    InstanceOptions opt;
+    opt.num_measurements = 6;
+    opt.sigma = sigma;
+    opt.add_noise = false;
+    const Instance inst = GenerateInstance(opt, 60000);
+    const SdWlsResult r = SolveSdWls(inst.measurements);
+    EXPECT_TRUE(r.status.ok() || r.status.code() == StatusCode::kSolverFailure)
+        << "sigma " << sigma << ": " << r.status.ToString();
+    if (r.status.ok()) {
+      EXPECT_TRUE(std::isfinite(r.cost)) << sigma;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rangepose
