@@ -21,10 +21,21 @@ endif()
 option(RANGEPOSE_BUILD_TESTS "Build the GoogleTest suite" ${_rangepose_top})
 option(RANGEPOSE_BUILD_EXAMPLES "Build examples and the rangepose CLI" ${_rangepose_top})
 option(RANGEPOSE_BUILD_BENCHMARKS "Build rangepose_bench" ${_rangepose_top})
-# -march=native makes the SD-WLS solver 2-3x faster (AVX2/FMA in the template
-# elimination). It is exported with the targets so that code linking
-# rangepose sees the same Eigen alignment; turn it off for portable binaries.
-option(RANGEPOSE_NATIVE "Compile rangepose and its users with -march=native" ON)
+# AVX2 + FMA make the SD-WLS template elimination 2-3x faster. On by default
+# when the compiler and the build machine's CPU support them. The flags are
+# exported with the targets so that code linking rangepose sees the same Eigen
+# vectorisation and alignment; turn this off for binaries that must run on
+# older x86 CPUs.
+include(CheckCXXSourceRuns)
+set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
+check_cxx_source_runs("
+  int main() {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1;
+  }" RANGEPOSE_HOST_HAS_AVX2)
+unset(CMAKE_REQUIRED_FLAGS)
+option(RANGEPOSE_AVX2 "Compile rangepose and its users with -mavx2 -mfma"
+       ${RANGEPOSE_HOST_HAS_AVX2})
 option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -14,6 +14,6 @@ target_include_directories(rangepose_globalinit PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rangepose_globalinit PUBLIC Eigen3::Eigen)
 target_compile_features(rangepose_globalinit PUBLIC cxx_std_17)
-if(RANGEPOSE_NATIVE AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(rangepose_globalinit PUBLIC -march=native)
+if(RANGEPOSE_AVX2)
+  target_compile_options(rangepose_globalinit PUBLIC -mavx2 -mfma)
 endif()

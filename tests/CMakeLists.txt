@@ -6,6 +6,11 @@ function(rangepose_add_gtest source)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  # GCC 12 reports a false -Warray-bounds inside its own avxintrin.h when
+  # Eigen vectorises 2-vectors with AVX (GCC bug 106199 and relatives).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND RANGEPOSE_AVX2)
+    target_compile_options(${name} PRIVATE -Wno-array-bounds)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "RANGEPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()

@@ -59,15 +59,24 @@ bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
   }
   // [C_E C_R] [e; r] + C_B b = 0 on the solutions: eliminate the excess and
   // reducible functions, [e; r] = -X b.
+  // Only the reducible rows of X are needed: forward substitution with L,
+  // then back substitution with the trailing block of U alone.
   Eigen::PartialPivLU<Eigen::MatrixXd> lu(C.leftCols(tmpl::kNumRows));
-  const Eigen::MatrixXd X = lu.solve(C.rightCols(tmpl::kNumBasis));
-  if (!X.allFinite()) return false;
+  Eigen::MatrixXd Y = lu.permutationP() * C.rightCols(tmpl::kNumBasis);
+  lu.matrixLU().triangularView<Eigen::UnitLower>().solveInPlace(Y);
+  Eigen::Matrix<double, tmpl::kNumReducible, tmpl::kNumBasis> X_reducible =
+      Y.bottomRows(tmpl::kNumReducible);
+  lu.matrixLU()
+      .bottomRightCorner(tmpl::kNumReducible, tmpl::kNumReducible)
+      .triangularView<Eigen::Upper>()
+      .solveInPlace(X_reducible);
+  if (!X_reducible.allFinite()) return false;
 
   action->setZero();
   constexpr int kFirstBasisColumn = tmpl::kNumExcess + tmpl::kNumReducible;
   for (const tmpl::ActionTerm& t : tmpl::kActionTerms) {
     if (t.column < kFirstBasisColumn) {
-      action->row(t.basis) -= t.factor * X.row(t.column);
+      action->row(t.basis) -= t.factor * X_reducible.row(t.column - tmpl::kNumExcess);
     } else {
       (*action)(t.basis, t.column - kFirstBasisColumn) += t.factor;
     }
@@ -110,7 +119,7 @@ Pose2 Polish(const Matrix8d& M, Pose2 pose, int max_iterations) {
     pose.x += step(0);
     pose.y += step(1);
     pose.theta = WrapAngle(pose.theta + step(2));
-    if (step.norm() < 1e-15) break;
+    if (step.norm() < 1e-13 * (1.0 + pose.translation().norm())) break;
   }
   return pose;
 }

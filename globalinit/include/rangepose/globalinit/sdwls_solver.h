@@ -39,8 +39,8 @@ struct SdWlsOptions {
   // Eigenvalues of the action matrix with |imaginary part| below this, and
   // roots with |c^2 + s^2 - 1| below it, are projected to the reals and
   // polished (a simple real root stays exactly real in real arithmetic; this
-  // catches nearly double roots). Default 0.1.
-  double real_root_tolerance = 0.1;
+  // catches nearly double roots split by rounding). Default 1e-2.
+  double real_root_tolerance = 1e-2;
   // A polished root is kept as a real stationary point only when the
   // relative gradient residual (14a-b) is below this. Default 1e-8.
   double stationary_tolerance = 1e-8;
