@@ -44,7 +44,8 @@
 namespace {
 
 constexpr uint64_t kPrime = 2147483647ULL;  // 2^31 - 1
-constexpr int kShuffles = 0;  // seeded shuffles after the degree order (none helped)
+constexpr int kShuffles =
+    0;  // seeded shuffles after the degree order (none helped)
 
 struct Monomial {
   int p = 0, pb = 0, z = 0;  // exponents of P, Pb, z (z may be negative)
@@ -329,7 +330,9 @@ struct RealRow {
   Row g;
   int which;  // 0: h1, 1: h2, 2: i g
   std::vector<RealEntry> entries;
-  int weight() const { return g.multiplier.degree() + std::abs(g.multiplier.z); }
+  int weight() const {
+    return g.multiplier.degree() + std::abs(g.multiplier.z);
+  }
   bool operator<(const RealRow& o) const {
     return std::tie(g, which) < std::tie(o.g, o.which);
   }
@@ -470,10 +473,12 @@ class RealTemplate {
     const std::vector<ColumnKey> excess = ExcessColumns(rows);
     std::map<ColumnKey, int> column;
     for (const ColumnKey& c : excess) column.emplace(c, column.size());
-    for (const ColumnKey& c : reducible_columns_) column.emplace(c, column.size());
+    for (const ColumnKey& c : reducible_columns_)
+      column.emplace(c, column.size());
     const int num_er = static_cast<int>(column.size());
     if (with_basis) {
-      for (const ColumnKey& c : basis_columns_) column.emplace(c, column.size());
+      for (const ColumnKey& c : basis_columns_)
+        column.emplace(c, column.size());
     }
     const int num_cols = static_cast<int>(column.size());
     const int num_rows = static_cast<int>(rows.size());
@@ -535,7 +540,8 @@ class RealTemplate {
   static void AddOrbit(const Monomial& m, std::vector<ColumnKey>* columns) {
     const Monomial rep = Representative(m);
     const ColumnKey r{rep, 0}, s{rep, 1};
-    if (std::find(columns->begin(), columns->end(), r) != columns->end()) return;
+    if (std::find(columns->begin(), columns->end(), r) != columns->end())
+      return;
     columns->push_back(r);
     if (rep != Sigma(rep)) columns->push_back(s);
   }
@@ -562,8 +568,7 @@ std::vector<RealRow> GreedyRemoval(const RealTemplate& tmpl,
 
 // Finds the template for a basis; writes it to stdout when `emit`. Returns
 // the number of rows, or -1.
-int Generate(const std::array<Monomial, 2>& excluded, int shuffles,
-             bool emit) {
+int Generate(const std::array<Monomial, 2>& excluded, int shuffles, bool emit) {
   std::array<SymbolicPolynomial, 3> equations;
   for (int k = 0; k < 3; ++k) equations[k] = BuildEquation(k);
   if (!CheckSigmaSymmetry(equations)) {
@@ -647,7 +652,8 @@ int Generate(const std::array<Monomial, 2>& excluded, int shuffles,
       }
     }
     std::vector<RealRow> reduced = GreedyRemoval(tmpl, order);
-    if (emit) std::fprintf(stderr, "order %d: %zu rows\n", trial, reduced.size());
+    if (emit)
+      std::fprintf(stderr, "order %d: %zu rows\n", trial, reduced.size());
     if (best.empty() || reduced.size() < best.size()) best = reduced;
   }
   std::sort(best.begin(), best.end());
@@ -675,7 +681,8 @@ int Generate(const std::array<Monomial, 2>& excluded, int shuffles,
   if (!emit) return num_rows;
   std::map<ColumnKey, int> column_index;
   std::vector<ColumnKey> columns = rank.excess_pivots;
-  columns.insert(columns.end(), tmpl.reducible().begin(), tmpl.reducible().end());
+  columns.insert(columns.end(), tmpl.reducible().begin(),
+                 tmpl.reducible().end());
   columns.insert(columns.end(), tmpl.basis().begin(), tmpl.basis().end());
   for (size_t i = 0; i < columns.size(); ++i) column_index[columns[i]] = i;
   const int first_basis = num_excess + num_reducible;

@@ -1,13 +1,12 @@
 #include "rangepose/globalinit/sdwls_solver.h"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <limits>
 #include <string>
-
-#include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 
 #include "rangepose/globalinit/validation.h"
 #include "sdwls_template.inc"
@@ -28,13 +27,13 @@ using ActionMatrix = Eigen::Matrix<double, tmpl::kNumBasis, tmpl::kNumBasis>;
 Matrix8c ToricChangeOfVariables() {
   const Complex half(0.5, 0.0), ihalf(0.0, 0.5);
   Matrix8c T = Matrix8c::Zero();
-  T(0, 0) = 1.0;                          // x^2 + y^2 = P Pb
-  T(1, 1) = half, T(1, 2) = half;         // q1
-  T(2, 1) = -ihalf, T(2, 2) = ihalf;      // q2
-  T(3, 3) = half, T(3, 4) = half;         // x
-  T(4, 3) = -ihalf, T(4, 4) = ihalf;      // y
-  T(5, 5) = half, T(5, 6) = half;         // c
-  T(6, 5) = -ihalf, T(6, 6) = ihalf;      // s
+  T(0, 0) = 1.0;                      // x^2 + y^2 = P Pb
+  T(1, 1) = half, T(1, 2) = half;     // q1
+  T(2, 1) = -ihalf, T(2, 2) = ihalf;  // q2
+  T(3, 3) = half, T(3, 4) = half;     // x
+  T(4, 3) = -ihalf, T(4, 4) = ihalf;  // y
+  T(5, 5) = half, T(5, 6) = half;     // c
+  T(6, 5) = -ihalf, T(6, 6) = ihalf;  // s
   T(7, 7) = 1.0;
   return T;
 }
@@ -76,7 +75,8 @@ bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
   constexpr int kFirstBasisColumn = tmpl::kNumExcess + tmpl::kNumReducible;
   for (const tmpl::ActionTerm& t : tmpl::kActionTerms) {
     if (t.column < kFirstBasisColumn) {
-      action->row(t.basis) -= t.factor * X_reducible.row(t.column - tmpl::kNumExcess);
+      action->row(t.basis) -=
+          t.factor * X_reducible.row(t.column - tmpl::kNumExcess);
     } else {
       (*action)(t.basis, t.column - kFirstBasisColumn) += t.factor;
     }
@@ -94,16 +94,16 @@ double RelativeGradient(const Matrix8d& M, const Pose2& pose,
   const Vector8d Mm = M.cwiseAbs() * m;
   const double ax = std::abs(pose.x), ay = std::abs(pose.y);
   Eigen::Vector3d scale;
-  scale(0) = 2 * ax * Mm(0) + (std::abs(c) + std::abs(s)) * (Mm(1) + Mm(2)) +
-             Mm(3);
-  scale(1) = 2 * ay * Mm(0) + (std::abs(c) + std::abs(s)) * (Mm(1) + Mm(2)) +
-             Mm(4);
+  scale(0) =
+      2 * ax * Mm(0) + (std::abs(c) + std::abs(s)) * (Mm(1) + Mm(2)) + Mm(3);
+  scale(1) =
+      2 * ay * Mm(0) + (std::abs(c) + std::abs(s)) * (Mm(1) + Mm(2)) + Mm(4);
   scale(2) = (m(1) + m(2)) * (Mm(1) + Mm(2)) + std::abs(s) * Mm(5) +
              std::abs(c) * Mm(6);
   double residual = 0.0;
   for (int k = 0; k < 3; ++k) {
-    residual = std::max(residual, std::abs((*gradient)(k)) /
-                                      std::max(scale(k), 1e-300));
+    residual = std::max(residual,
+                        std::abs((*gradient)(k)) / std::max(scale(k), 1e-300));
   }
   return residual;
 }
@@ -150,8 +150,7 @@ namespace {
 
 // The real stationary points of 1/2 [m;1]^T M [m;1]; roots whose polished
 // relative gradient is below `accept_tolerance` are kept.
-int StationaryPointsOfDataMatrix(const Matrix8d& M,
-                                 const SdWlsOptions& options,
+int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
                                  double accept_tolerance,
                                  std::vector<SdWlsStationaryPoint>* points) {
   points->clear();
@@ -210,8 +209,7 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M,
     bool duplicate = false;
     for (SdWlsStationaryPoint& other : *points) {
       const double distance =
-          std::hypot(other.pose.x - point.pose.x,
-                     other.pose.y - point.pose.y) +
+          std::hypot(other.pose.x - point.pose.x, other.pose.y - point.pose.y) +
           std::abs(WrapAngle(other.pose.theta - point.pose.theta));
       const double size = 1.0 + point.pose.translation().norm();
       if (distance < options.duplicate_tolerance * size) {
@@ -282,9 +280,9 @@ class ResidualModel {
       const RangeMeasurement& m = measurements_[i];
       e(i) = (p + C * m.v - m.u).squaredNorm() - z_sq_(i);
     }
-    const Eigen::VectorXd We =
-        full_ ? Eigen::VectorXd(llt_.solve(e))
-              : Eigen::VectorXd(weights_.cwiseProduct(e));
+    const Eigen::VectorXd We = full_
+                                   ? Eigen::VectorXd(llt_.solve(e))
+                                   : Eigen::VectorXd(weights_.cwiseProduct(e));
     *cost = 0.5 * e.dot(We);
     gradient->setZero();
     hessian->setZero();
@@ -307,8 +305,8 @@ class ResidualModel {
       // Magnitude of the terms: |W e| and the parts of e_i.
       const double magnitude =
           std::abs(We(i)) +
-          weights_(i) * ((p - m.u).squaredNorm() + Cv.squaredNorm() +
-                         std::abs(z_sq_(i)));
+          weights_(i) *
+              ((p - m.u).squaredNorm() + Cv.squaredNorm() + std::abs(z_sq_(i)));
       scale += magnitude * de.cwiseAbs();
     }
     if (full_) {
@@ -331,8 +329,8 @@ class ResidualModel {
     }
     double relative = 0.0;
     for (int k = 0; k < 3; ++k) {
-      relative = std::max(relative, std::abs((*gradient)(k)) /
-                                        std::max(scale(k), 1e-300));
+      relative = std::max(
+          relative, std::abs((*gradient)(k)) / std::max(scale(k), 1e-300));
     }
     return relative;
   }
@@ -350,7 +348,8 @@ class ResidualModel {
       // Backtrack on the relative gradient: near a nearly double root a full
       // Newton step can overshoot.
       bool improved = false;
-      for (double fraction = 1.0; fraction > 0.1 && !improved; fraction *= 0.5) {
+      for (double fraction = 1.0; fraction > 0.1 && !improved;
+           fraction *= 0.5) {
         Pose2 next = point->pose;
         next.x += fraction * step(0);
         next.y += fraction * step(1);
@@ -438,9 +437,9 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
     result.status = Status::InvalidArgument("SdWlsOptions: " + error);
     return result;
   }
-  result.status = ValidateMeasurements(measurements, 3,
-                                       /*check_sigma=*/range_covariance ==
-                                           nullptr);
+  result.status =
+      ValidateMeasurements(measurements, 3,
+                           /*check_sigma=*/range_covariance == nullptr);
   if (result.status.ok() && range_covariance != nullptr) {
     result.status = ValidateRangeCovariance(
         *range_covariance, static_cast<int>(measurements.size()));
@@ -455,7 +454,8 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   Matrix8d M;
   if (range_covariance != nullptr) {
     const double length2 = normalization.length * normalization.length;
-    result.status = SdWlsDataMatrix(normalized, *range_covariance / length2, &M);
+    result.status =
+        SdWlsDataMatrix(normalized, *range_covariance / length2, &M);
     if (!result.status.ok()) return result;
   } else {
     M = SdWlsDataMatrix(normalized);
@@ -477,16 +477,16 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
           ? Eigen::MatrixXd(*range_covariance /
                             (normalization.length * normalization.length))
           : Eigen::MatrixXd();
-  const ResidualModel model(
-      normalized, range_covariance != nullptr ? &normalized_covariance : nullptr);
+  const ResidualModel model(normalized, range_covariance != nullptr
+                                            ? &normalized_covariance
+                                            : nullptr);
   for (SdWlsStationaryPoint& point : candidates) {
     model.Refine(options.max_polish_iterations, &point);
     if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
     bool duplicate = false;
     for (SdWlsStationaryPoint& other : result.stationary_points) {
       const double distance =
-          std::hypot(other.pose.x - point.pose.x,
-                     other.pose.y - point.pose.y) +
+          std::hypot(other.pose.x - point.pose.x, other.pose.y - point.pose.y) +
           std::abs(WrapAngle(other.pose.theta - point.pose.theta));
       if (distance < options.duplicate_tolerance *
                          (1.0 + point.pose.translation().norm())) {
@@ -506,8 +506,7 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   for (SdWlsStationaryPoint& point : result.stationary_points) {
     point.pose = normalization.Unapply(point.pose);
   }
-  result.num_real_solutions =
-      static_cast<int>(result.stationary_points.size());
+  result.num_real_solutions = static_cast<int>(result.stationary_points.size());
   if (result.stationary_points.empty()) {
     result.status = Status::SolverFailure(
         "no real stationary point of the SD-WLS cost was found; the data may "

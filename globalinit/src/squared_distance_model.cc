@@ -1,8 +1,7 @@
 #include "rangepose/globalinit/squared_distance_model.h"
 
-#include <cmath>
-
 #include <Eigen/Cholesky>
+#include <cmath>
 
 namespace rangepose {
 
@@ -42,8 +41,8 @@ Matrix8d SdWlsDataMatrix(const std::vector<RangeMeasurement>& measurements) {
   Matrix8d M = Matrix8d::Zero();
   for (const RangeMeasurement& m : measurements) {
     const double variance = m.sigma * m.sigma;
-    const Vector8d row = LiftedResidualRow(
-        m.u, m.v, SquaredRangeMeasurement(m.range, variance));
+    const Vector8d row =
+        LiftedResidualRow(m.u, m.v, SquaredRangeMeasurement(m.range, variance));
     const double weight = 1.0 / SquaredRangeVariance(m.range, variance);
     M.selfadjointView<Eigen::Lower>().rankUpdate(row, weight);
   }
@@ -59,9 +58,9 @@ Status SdWlsDataMatrix(const std::vector<RangeMeasurement>& measurements,
   const Eigen::MatrixXd squared_cov =
       SquaredRangeCovariance(ranges, range_covariance);
   for (Eigen::Index i = 0; i < n; ++i) {
-    rows.row(i) = LiftedResidualRow(
-                      measurements[i].u, measurements[i].v,
-                      SquaredRangeMeasurement(ranges(i), range_covariance(i, i)))
+    rows.row(i) = LiftedResidualRow(measurements[i].u, measurements[i].v,
+                                    SquaredRangeMeasurement(
+                                        ranges(i), range_covariance(i, i)))
                       .transpose();
   }
   Eigen::LLT<Eigen::MatrixXd> llt(squared_cov);
@@ -89,13 +88,13 @@ double SdWlsCostDerivatives(const Matrix8d& M, const Pose2& pose,
   const Vector8d Mm = M * m;
   // Jacobian of [m;1] with respect to (x, y, theta).
   Eigen::Matrix<double, 8, 3> J;
-  J << 2 * x, 2 * y, 0,          //
-      c, s, -x * s + y * c,      // q1
-      -s, c, -y * s - x * c,     // q2
-      1, 0, 0,                   //
-      0, 1, 0,                   //
-      0, 0, -s,                  //
-      0, 0, c,                   //
+  J << 2 * x, 2 * y, 0,       //
+      c, s, -x * s + y * c,   // q1
+      -s, c, -y * s - x * c,  // q2
+      1, 0, 0,                //
+      0, 1, 0,                //
+      0, 0, -s,               //
+      0, 0, c,                //
       0, 0, 0;
   if (gradient != nullptr) *gradient = J.transpose() * Mm;
   if (hessian != nullptr) {

@@ -1,11 +1,10 @@
 #include "rangepose/globalinit/validation.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
-
-#include <Eigen/Cholesky>
 
 namespace rangepose {
 namespace {
@@ -35,13 +34,15 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
     const RangeMeasurement& m = measurements[i];
     if (!m.u.allFinite()) {
       return Status::InvalidArgument(
-          Field(i, "u") + " is not finite: give robot 1's position in frame "
-                          "{1} in metres");
+          Field(i, "u") +
+          " is not finite: give robot 1's position in frame "
+          "{1} in metres");
     }
     if (!m.v.allFinite()) {
       return Status::InvalidArgument(
-          Field(i, "v") + " is not finite: give robot 2's position in frame "
-                          "{2} in metres");
+          Field(i, "v") +
+          " is not finite: give robot 2's position in frame "
+          "{2} in metres");
     }
     if (!std::isfinite(m.range) || !(m.range > 0.0)) {
       return Status::InvalidArgument(
@@ -87,8 +88,7 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
       }
     }
   }
-  Eigen::LLT<Eigen::MatrixXd> llt(
-      0.5 * (covariance + covariance.transpose()));
+  Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (covariance + covariance.transpose()));
   if (llt.info() != Eigen::Success) {
     return Status::InvalidArgument(
         "range_covariance is not positive definite: it must be a valid "

@@ -18,10 +18,9 @@
 #ifndef RANGEPOSE_GLOBALINIT_SDWLS_SOLVER_H_
 #define RANGEPOSE_GLOBALINIT_SDWLS_SOLVER_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/globalinit/status.h"

@@ -14,9 +14,8 @@
 #ifndef RANGEPOSE_GLOBALINIT_SQUARED_DISTANCE_MODEL_H_
 #define RANGEPOSE_GLOBALINIT_SQUARED_DISTANCE_MODEL_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "rangepose/globalinit/status.h"
 #include "rangepose/globalinit/types.h"

@@ -5,9 +5,8 @@
 #ifndef RANGEPOSE_GLOBALINIT_VALIDATION_H_
 #define RANGEPOSE_GLOBALINIT_VALIDATION_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "rangepose/globalinit/status.h"
 #include "rangepose/globalinit/types.h"
@@ -27,8 +26,7 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n);
 // undetermined: one robot never moved relative to its frame). `tolerance` is
 // relative to the spread of the data and the ranges.
 Status CheckRotationObservable(
-    const std::vector<RangeMeasurement>& measurements,
-    double tolerance = 1e-9);
+    const std::vector<RangeMeasurement>& measurements, double tolerance = 1e-9);
 
 }  // namespace rangepose
 

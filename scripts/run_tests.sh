@@ -1,0 +1,155 @@
+#!/usr/bin/env bash
+# Installs the dependencies, builds everything (library, tests, examples,
+# benchmarks; Release) and runs every check:
+#   1. ctest (the GoogleTest suites and the CLI tests),
+#   2. install to a temporary prefix, then build and run tests/consumer against
+#      it (find_package(rangepose CONFIG REQUIRED)),
+#   3. build/bin/rangepose on examples/data/two_robots.json (must succeed),
+#   4. build/bin/rangepose_bench once with a tiny minimum time,
+#   5. clang-format --dry-run -Werror on every *.h and *.cc.
+# Every check runs even when an earlier one fails; exits nonzero if any failed.
+#   bash scripts/run_tests.sh
+# Settings (BUILD_DIR, BUILD_TYPE, JOBS, ...): see scripts/common.sh.
+set -euo pipefail
+# shellcheck source=scripts/common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+
+start_time=$(date +%s)
+
+install_deps
+
+bench=ON
+if [ ! -f bench/CMakeLists.txt ]; then
+  echo "run_tests: warning: bench/CMakeLists.txt missing; benchmarks disabled"
+  bench=OFF
+fi
+configure_build -DRANGEPOSE_BUILD_TESTS=ON -DRANGEPOSE_BUILD_EXAMPLES=ON \
+  -DRANGEPOSE_BUILD_BENCHMARKS="$bench" ||
+  { echo "run_tests: FAILED: configure" >&2; exit 1; }
+build_all || { echo "run_tests: FAILED: build" >&2; exit 1; }
+
+build_abs="$(cd "$BUILD_DIR" && pwd)"
+work="$(mktemp -d "${TMPDIR:-/tmp}/rangepose-tests.XXXXXX")"
+trap 'rm -rf "$work"' EXIT
+
+failed=()
+passed=()
+# stage NAME COMMAND...: runs COMMAND, records NAME as passed or failed.
+stage() {
+  local name="$1"
+  shift
+  log "check: $name"
+  if "$@"; then
+    passed+=("$name")
+  else
+    echo "run_tests: FAILED: $name" >&2
+    failed+=("$name")
+  fi
+}
+
+run_ctest() {
+  (cd "$build_abs" &&
+    ctest --output-on-failure --no-tests=error --timeout 600 -j "$JOBS")
+}
+
+run_consumer() {
+  local prefix="$work/prefix" consumer_build="$work/consumer-build"
+  cmake --install "$build_abs" --prefix "$prefix" >"$work/install.log" ||
+    { cat "$work/install.log"; return 1; }
+  cmake -S tests/consumer -B "$consumer_build" \
+    -DCMAKE_BUILD_TYPE="$BUILD_TYPE" -DCMAKE_PREFIX_PATH="$prefix" \
+    -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF || return 1
+  # The package must come from the fresh install, not from elsewhere.
+  local found
+  found="$(sed -n 's/^rangepose_DIR:PATH=//p' "$consumer_build/CMakeCache.txt")"
+  case "$found" in
+    "$prefix"/*) echo "consumer: rangepose_DIR=$found" ;;
+    *)
+      echo "consumer: found rangepose in '$found', not under $prefix" >&2
+      return 1
+      ;;
+  esac
+  cmake --build "$consumer_build" -j "$JOBS" || return 1
+  "$consumer_build/rangepose_consumer"
+}
+
+# The README's first command: the CLI on the bundled example must succeed.
+run_example() {
+  local cli="$build_abs/bin/rangepose"
+  if [ ! -x "$cli" ]; then
+    echo "run_tests: $cli was not built" >&2
+    return 1
+  fi
+  "$cli" --input="$example" >"$work/example.json" || {
+    echo "run_tests: rangepose exited with status $? on $example" >&2
+    cat "$work/example.json"
+    return 1
+  }
+  grep -q '"status": *"ok"' "$work/example.json" || {
+    echo "run_tests: rangepose printed no \"status\": \"ok\":" >&2
+    cat "$work/example.json"
+    return 1
+  }
+  cat "$work/example.json"
+}
+
+run_bench() {
+  local bin="$build_abs/bin/rangepose_bench"
+  if [ ! -x "$bin" ]; then
+    echo "run_tests: benchmarks enabled but $bin was not built" >&2
+    return 1
+  fi
+  "$bin" --benchmark_min_time=0.01
+}
+
+run_format() {
+  local dirs=() d
+  for d in globalinit cli tests bench tools examples cost_functions solvers; do
+    [ -d "$d" ] && dirs+=("$d")
+  done
+  local files=()
+  mapfile -t files < <(find "${dirs[@]}" -type f \( -name '*.h' -o -name '*.cc' \) |
+    LC_ALL=C sort)
+  if [ ${#files[@]} -eq 0 ]; then
+    echo "clang-format: no files"
+    return 0
+  fi
+  echo "clang-format: checking ${#files[@]} files ($(clang-format --version))"
+  local bad=() f
+  for f in "${files[@]}"; do
+    clang-format --dry-run -Werror "$f" >/dev/null 2>&1 || bad+=("$f")
+  done
+  if [ ${#bad[@]} -eq 0 ]; then
+    echo "clang-format: all files formatted"
+    return 0
+  fi
+  echo "clang-format: first differences in ${bad[0]}:"
+  clang-format --dry-run "${bad[0]}" 2>&1 | head -n 12
+  echo "clang-format: ${#bad[@]} files need formatting:"
+  printf '  %s\n' "${bad[@]}"
+  echo "clang-format: fix with: clang-format -i ${bad[*]}"
+  return 1
+}
+
+stage ctest run_ctest
+stage consumer run_consumer
+example=examples/data/two_robots.json
+if [ -f "$example" ]; then
+  stage example run_example
+else
+  echo "run_tests: skipped: example ($example missing)"
+fi
+if [ "$bench" = ON ]; then
+  stage bench run_bench
+else
+  echo "run_tests: skipped: bench (no bench/CMakeLists.txt)"
+fi
+stage clang-format run_format
+
+elapsed=$(($(date +%s) - start_time))
+echo "run_tests: checks passed: ${passed[*]:-none}"
+if [ ${#failed[@]} -ne 0 ]; then
+  echo "run_tests: checks FAILED: ${failed[*]} (${elapsed}s)" >&2
+  exit 1
+fi
+echo "run_tests: all checks passed (${elapsed}s)"
