@@ -275,58 +275,59 @@ class ResidualModel {
     Eigen::Matrix2d JC;
     JC << -C(1, 0), -C(1, 1), C(0, 0), C(0, 1);  // J C
     const Eigen::Vector2d p = pose.translation();
-    Eigen::VectorXd e(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const RangeMeasurement& m = measurements_[i];
-      e(i) = (p + C * m.v - m.u).squaredNorm() - z_sq_(i);
+    // W e: a full R' needs all residuals first; a diagonal one does not.
+    Eigen::VectorXd We;
+    if (full_) {
+      Eigen::VectorXd e(n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const RangeMeasurement& m = measurements_[i];
+        e(i) = (p + C * m.v - m.u).squaredNorm() - z_sq_(i);
+      }
+      We = llt_.solve(e);
+      *cost = 0.5 * e.dot(We);
+    } else {
+      *cost = 0.0;
     }
-    const Eigen::VectorXd We = full_
-                                   ? Eigen::VectorXd(llt_.solve(e))
-                                   : Eigen::VectorXd(weights_.cwiseProduct(e));
-    *cost = 0.5 * e.dot(We);
     gradient->setZero();
     hessian->setZero();
     Eigen::Vector3d scale = Eigen::Vector3d::Zero();
+    Eigen::MatrixXd D(full_ ? n : 0, 3);
     for (Eigen::Index i = 0; i < n; ++i) {
       const RangeMeasurement& m = measurements_[i];
       const Eigen::Vector2d Cv = C * m.v;
       const Eigen::Vector2d w = p + Cv - m.u;
       const Eigen::Vector2d JCv = JC * m.v;
+      double We_i;
+      if (full_) {
+        We_i = We(i);
+      } else {
+        const double e_i = w.squaredNorm() - z_sq_(i);
+        We_i = weights_(i) * e_i;
+        *cost += 0.5 * e_i * We_i;
+      }
       Eigen::Vector3d de;  // eq. (14): d e_i / d(p, theta)
       de << 2.0 * w, 2.0 * w.dot(JCv);
-      *gradient += We(i) * de;
-      // Second derivatives of e_i.
-      Eigen::Matrix3d d2e = Eigen::Matrix3d::Zero();
-      d2e(0, 0) = d2e(1, 1) = 2.0;
-      d2e.block<2, 1>(0, 2) = 2.0 * JCv;
-      d2e.block<1, 2>(2, 0) = 2.0 * JCv.transpose();
-      d2e(2, 2) = 2.0 * (JCv.squaredNorm() - w.dot(Cv));
-      *hessian += We(i) * d2e;
+      *gradient += We_i * de;
+      // Second derivatives of e_i, weighted by (W e)_i.
+      (*hessian)(0, 0) += 2.0 * We_i;
+      (*hessian)(1, 1) += 2.0 * We_i;
+      hessian->block<2, 1>(0, 2) += 2.0 * We_i * JCv;
+      (*hessian)(2, 2) += 2.0 * We_i * (JCv.squaredNorm() - w.dot(Cv));
+      // Gauss-Newton part.
+      if (full_) {
+        D.row(i) = de.transpose();
+      } else {
+        *hessian += weights_(i) * de * de.transpose();
+      }
       // Magnitude of the terms: |W e| and the parts of e_i.
       const double magnitude =
-          std::abs(We(i)) +
+          std::abs(We_i) +
           weights_(i) *
               ((p - m.u).squaredNorm() + Cv.squaredNorm() + std::abs(z_sq_(i)));
       scale += magnitude * de.cwiseAbs();
     }
-    if (full_) {
-      // Gauss-Newton part through the whitened Jacobian.
-      Eigen::MatrixXd D(n, 3);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const RangeMeasurement& m = measurements_[i];
-        const Eigen::Vector2d w = p + C * m.v - m.u;
-        D.row(i) << 2.0 * w.x(), 2.0 * w.y(), 2.0 * w.dot(JC * m.v);
-      }
-      *hessian += D.transpose() * llt_.solve(D);
-    } else {
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const RangeMeasurement& m = measurements_[i];
-        const Eigen::Vector2d w = p + C * m.v - m.u;
-        Eigen::Vector3d de;
-        de << 2.0 * w, 2.0 * w.dot(JC * m.v);
-        *hessian += weights_(i) * de * de.transpose();
-      }
-    }
+    hessian->block<1, 2>(2, 0) = hessian->block<2, 1>(0, 2).transpose();
+    if (full_) *hessian += D.transpose() * llt_.solve(D);
     double relative = 0.0;
     for (int k = 0; k < 3; ++k) {
       relative = std::max(
