@@ -54,6 +54,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 include(GNUInstallDirs)
 
 add_subdirectory(globalinit)
+# Ceres-backed layers (they join rangepose::rangepose as they land).
+if(EXISTS ${PROJECT_SOURCE_DIR}/cost_functions/CMakeLists.txt)
+  find_package(Ceres 2.0 REQUIRED)
+  add_subdirectory(cost_functions)
+endif()
 
 # rangepose::rangepose: the whole library. The Ceres-backed layers
 # (cost_functions/, solvers/) join it as they land.

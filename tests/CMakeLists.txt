@@ -21,6 +21,14 @@ foreach(t ${_globalinit_tests})
   rangepose_add_gtest(${t} rangepose::globalinit)
 endforeach()
 
+if(TARGET rangepose_cost_functions)
+  file(GLOB _cost_function_tests CONFIGURE_DEPENDS
+       ${CMAKE_CURRENT_SOURCE_DIR}/cost_functions/*_test.cc)
+  foreach(t ${_cost_function_tests})
+    rangepose_add_gtest(${t} rangepose::cost_functions)
+  endforeach()
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/CMakeLists.txt)
   add_subdirectory(cli)
 endif()
