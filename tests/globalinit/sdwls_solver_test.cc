@@ -575,5 +575,30 @@ TEST(DegenerateTest, ExtremeSigmasDoNotAbort) {
   }
 }
 
+// N = 100000: the random walk takes the robots about a kilometre from their
+// frames while the ranges stay 1-2 m, the hardest case for the lifted form.
+TEST(LargeNoiseFreeTest, RecoversTruthAtOneHundredThousand) {
+  for (Geometry geometry : {Geometry::kRandomWalk, Geometry::kWide}) {
+    for (int seed = 0; seed < 2; ++seed) {
+      InstanceOptions opt;
+      opt.num_measurements = 100000;
+      opt.geometry = geometry;
+      opt.sigma = 0.01;
+      opt.add_noise = false;
+      opt.unbiased_squared_ranges = true;
+      const Instance inst = GenerateInstance(opt, 7000 + seed);
+      const SdWlsResult r = SolveSdWls(inst.measurements);
+      ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+      const double scale = SceneScale(inst.measurements);
+      EXPECT_LT(PositionError(r.pose, inst.truth) / scale, 1e-9)
+          << "seed " << 7000 + seed;
+      EXPECT_LT(HeadingError(r.pose, inst.truth), 1e-9)
+          << "seed " << 7000 + seed;
+      ASSERT_FALSE(r.stationary_points.empty());
+      EXPECT_LT(r.stationary_points[0].polynomial_residual, 1e-8);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace rangepose
