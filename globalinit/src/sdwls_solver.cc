@@ -510,8 +510,11 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   result.num_real_solutions = static_cast<int>(result.stationary_points.size());
   if (result.stationary_points.empty()) {
     result.status = Status::SolverFailure(
-        "no real stationary point of the SD-WLS cost was found; the data may "
-        "be degenerate");
+        "no real stationary point of the SD-WLS cost was found to full "
+        "precision: the geometry is nearly degenerate (robots that barely "
+        "move, move in rigid formation or along one line, or are far apart "
+        "compared with how far they move); collect measurements over more "
+        "varied motion");
     return result;
   }
   result.pose = result.stationary_points.front().pose;
