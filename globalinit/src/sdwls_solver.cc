@@ -1,5 +1,6 @@
 #include "rangepose/globalinit/sdwls_solver.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
@@ -244,8 +245,10 @@ namespace {
 // are far from their frames' origins. W = R'^-1 (eq. 22).
 class ResidualModel {
  public:
+  // `squared_covariance`, when given, replaces R' of eq. (22) (second pass).
   ResidualModel(const std::vector<RangeMeasurement>& measurements,
-                const Eigen::MatrixXd* range_covariance)
+                const Eigen::MatrixXd* range_covariance,
+                const Eigen::MatrixXd* squared_covariance = nullptr)
       : measurements_(measurements) {
     const Eigen::Index n = static_cast<Eigen::Index>(measurements.size());
     z_sq_.resize(n);
@@ -258,7 +261,11 @@ class ResidualModel {
       z_sq_(i) = SquaredRangeMeasurement(m.range, variance);
       weights_(i) = 1.0 / SquaredRangeVariance(m.range, variance);
     }
-    if (range_covariance != nullptr) {
+    if (squared_covariance != nullptr) {
+      llt_.compute(*squared_covariance);
+      weights_ = squared_covariance->diagonal().cwiseInverse();
+      full_ = true;
+    } else if (range_covariance != nullptr) {
       Eigen::VectorXd ranges(n);
       for (Eigen::Index i = 0; i < n; ++i) ranges(i) = measurements[i].range;
       llt_.compute(SquaredRangeCovariance(ranges, *range_covariance));
@@ -429,9 +436,45 @@ Normalization ComputeNormalization(
   return n;
 }
 
+// R' (eq. 22) plus, for the second pass, G_u P_u G_u^T + G_v P_v G_v^T
+// linearised at `at` (PROBLEM.md, "Odometry uncertainty"), in the caller's
+// units.
+Eigen::MatrixXd SecondPassSquaredCovariance(
+    const std::vector<RangeMeasurement>& measurements,
+    const Eigen::MatrixXd* range_covariance,
+    const OdometryPositionCovariance& odometry, const Pose2& at) {
+  const Eigen::Index n = static_cast<Eigen::Index>(measurements.size());
+  Eigen::VectorXd ranges(n);
+  for (Eigen::Index i = 0; i < n; ++i) ranges(i) = measurements[i].range;
+  Eigen::MatrixXd R(n, n);
+  if (range_covariance != nullptr) {
+    R = *range_covariance;
+  } else {
+    R.setZero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      R(i, i) = measurements[i].sigma * measurements[i].sigma;
+    }
+  }
+  Eigen::MatrixXd squared = SquaredRangeCovariance(ranges, R);
+  const Eigen::Matrix2d C = at.rotation();
+  Eigen::MatrixXd Gu = Eigen::MatrixXd::Zero(n, 2 * n);
+  Eigen::MatrixXd Gv = Eigen::MatrixXd::Zero(n, 2 * n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const RangeMeasurement& m = measurements[i];
+    const Eigen::Vector2d w = at.Transform(m.v) - m.u;
+    Gu.block<1, 2>(i, 2 * i) = -2.0 * w.transpose();     // d e_sd,i / d u_i
+    Gv.block<1, 2>(i, 2 * i) = 2.0 * w.transpose() * C;  // d e_sd,i / d v_i
+  }
+  squared += Gu * odometry.robot1 * Gu.transpose() +
+             Gv * odometry.robot2 * Gv.transpose();
+  return 0.5 * (squared + squared.transpose());
+}
+
 SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                   const Eigen::MatrixXd* range_covariance,
-                  const SdWlsOptions& options) {
+                  const SdWlsOptions& options,
+                  const OdometryPositionCovariance* odometry = nullptr,
+                  const Pose2* linearization_point = nullptr) {
   SdWlsResult result;
   std::string error;
   if (!options.IsValid(&error)) {
@@ -445,6 +488,23 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
     result.status = ValidateRangeCovariance(
         *range_covariance, static_cast<int>(measurements.size()));
   }
+  if (result.status.ok() && odometry != nullptr) {
+    const Eigen::Index n2 = 2 * static_cast<Eigen::Index>(measurements.size());
+    for (const Eigen::MatrixXd* P : {&odometry->robot1, &odometry->robot2}) {
+      if (P->rows() != n2 || P->cols() != n2 || !P->allFinite()) {
+        result.status = Status::InvalidArgument(
+            "odometry position covariance must be a finite 2N x 2N matrix "
+            "(N = " +
+            std::to_string(measurements.size()) + ")");
+      }
+    }
+    const Pose2& at = *linearization_point;
+    if (!std::isfinite(at.x) || !std::isfinite(at.y) ||
+        !std::isfinite(at.theta)) {
+      result.status = Status::InvalidArgument(
+          "the linearisation point of the second pass is not finite");
+    }
+  }
   if (result.status.ok()) result.status = CheckRotationObservable(measurements);
   if (!result.status.ok()) return result;
 
@@ -452,9 +512,35 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
       options.normalize ? ComputeNormalization(measurements) : Normalization();
   const std::vector<RangeMeasurement> normalized =
       normalization.Apply(measurements);
+  const double length2 = normalization.length * normalization.length;
   Matrix8d M;
-  if (range_covariance != nullptr) {
-    const double length2 = normalization.length * normalization.length;
+  Eigen::MatrixXd squared_covariance;  // second pass only, normalised units
+  if (odometry != nullptr) {
+    squared_covariance =
+        SecondPassSquaredCovariance(measurements, range_covariance, *odometry,
+                                    *linearization_point) /
+        (length2 * length2);
+    const Eigen::Index n = static_cast<Eigen::Index>(normalized.size());
+    Eigen::MatrixXd rows(n, 8);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double variance = range_covariance != nullptr
+                                  ? (*range_covariance)(i, i) / length2
+                                  : normalized[i].sigma * normalized[i].sigma;
+      rows.row(i) = LiftedResidualRow(
+                        normalized[i].u, normalized[i].v,
+                        SquaredRangeMeasurement(normalized[i].range, variance))
+                        .transpose();
+    }
+    Eigen::LLT<Eigen::MatrixXd> llt(squared_covariance);
+    if (llt.info() != Eigen::Success) {
+      result.status = Status::InvalidArgument(
+          "R'_eff of the second pass is not positive definite; check the "
+          "odometry covariances");
+      return result;
+    }
+    const Eigen::MatrixXd whitened = llt.matrixL().solve(rows);
+    M = whitened.transpose() * whitened;
+  } else if (range_covariance != nullptr) {
     result.status =
         SdWlsDataMatrix(normalized, *range_covariance / length2, &M);
     if (!result.status.ok()) return result;
@@ -478,9 +564,10 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
           ? Eigen::MatrixXd(*range_covariance /
                             (normalization.length * normalization.length))
           : Eigen::MatrixXd();
-  const ResidualModel model(normalized, range_covariance != nullptr
-                                            ? &normalized_covariance
-                                            : nullptr);
+  const ResidualModel model(
+      normalized,
+      range_covariance != nullptr ? &normalized_covariance : nullptr,
+      odometry != nullptr ? &squared_covariance : nullptr);
   for (SdWlsStationaryPoint& point : candidates) {
     model.Refine(options.max_polish_iterations, &point);
     if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
@@ -533,6 +620,14 @@ SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
                        const Eigen::MatrixXd& range_covariance,
                        const SdWlsOptions& options) {
   return Solve(measurements, &range_covariance, options);
+}
+
+SdWlsResult SolveSdWlsSecondPass(
+    const std::vector<RangeMeasurement>& measurements,
+    const Eigen::MatrixXd* range_covariance,
+    const OdometryPositionCovariance& odometry, const Pose2& first_pass,
+    const SdWlsOptions& options) {
+  return Solve(measurements, range_covariance, options, &odometry, &first_pass);
 }
 
 }  // namespace rangepose

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "rangepose/globalinit/odometry.h"
 #include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/globalinit/status.h"
 #include "rangepose/globalinit/types.h"
@@ -80,6 +81,25 @@ SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
 SdWlsResult SolveSdWls(const std::vector<RangeMeasurement>& measurements,
                        const Eigen::MatrixXd& range_covariance,
                        const SdWlsOptions& options = SdWlsOptions());
+
+// Joint covariance of each robot's positions at the N measurement times,
+// 2N x 2N in the order (x_1, y_1, ..., x_N, y_N): robot 1's positions u_i in
+// {1}, robot 2's positions v_i in {2} (see odometry.h to build them).
+struct OdometryPositionCovariance {
+  Eigen::MatrixXd robot1;
+  Eigen::MatrixXd robot2;
+};
+
+// Second pass (paper Sec. VI): the squared-distance residuals are linearised
+// at the first pass's answer and the odometry uncertainty is folded into
+//   R'_eff = R' + G_u P_u G_u^T + G_v P_v G_v^T,
+// G_u = d e_sd / d u = -2 w_i^T, G_v = d e_sd / d v = 2 w_i^T C; SD-WLS is then
+// solved with the dense R'_eff. `range_covariance` may be null (sigmas used).
+SdWlsResult SolveSdWlsSecondPass(
+    const std::vector<RangeMeasurement>& measurements,
+    const Eigen::MatrixXd* range_covariance,
+    const OdometryPositionCovariance& odometry, const Pose2& first_pass,
+    const SdWlsOptions& options = SdWlsOptions());
 
 // Low layer: all real stationary points of F = 1/2 [m;1]^T M [m;1] for a
 // symmetric PSD 8 x 8 matrix M (no normalisation is applied). Returns the
