@@ -21,11 +21,10 @@ endif()
 option(RANGEPOSE_BUILD_TESTS "Build the GoogleTest suite" ${_rangepose_top})
 option(RANGEPOSE_BUILD_EXAMPLES "Build examples and the rangepose CLI" ${_rangepose_top})
 option(RANGEPOSE_BUILD_BENCHMARKS "Build rangepose_bench" ${_rangepose_top})
-# AVX2 + FMA make the SD-WLS template elimination 2-3x faster. On by default
-# when the compiler and the build machine's CPU support them. The flags are
-# exported with the targets so that code linking rangepose sees the same Eigen
-# vectorisation and alignment; turn this off for binaries that must run on
-# older x86 CPUs.
+# AVX2 + FMA make the SD-WLS kernel (globalinit/src/sdwls_kernel.cc) about
+# 2x faster. On by default when the compiler and the build machine's CPU
+# support them; only that translation unit is compiled with them. Turn it off
+# for binaries that must run on x86 CPUs without AVX2.
 include(CheckCXXSourceRuns)
 set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
 check_cxx_source_runs("
@@ -34,7 +33,7 @@ check_cxx_source_runs("
     return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1;
   }" RANGEPOSE_HOST_HAS_AVX2)
 unset(CMAKE_REQUIRED_FLAGS)
-option(RANGEPOSE_AVX2 "Compile rangepose and its users with -mavx2 -mfma"
+option(RANGEPOSE_AVX2 "Compile the SD-WLS kernel with -mavx2 -mfma"
        ${RANGEPOSE_HOST_HAS_AVX2})
 option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
@@ -55,9 +54,14 @@ include(GNUInstallDirs)
 
 add_subdirectory(globalinit)
 # Ceres-backed layers (they join rangepose::rangepose as they land).
+set(RANGEPOSE_WITH_CERES OFF)
 if(EXISTS ${PROJECT_SOURCE_DIR}/cost_functions/CMakeLists.txt)
   find_package(Ceres 2.0 REQUIRED)
+  set(RANGEPOSE_WITH_CERES ON)
   add_subdirectory(cost_functions)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/solvers/CMakeLists.txt)
+    add_subdirectory(solvers)
+  endif()
 endif()
 
 # rangepose::rangepose: the whole library. The Ceres-backed layers
@@ -65,6 +69,18 @@ endif()
 add_library(rangepose INTERFACE)
 add_library(rangepose::rangepose ALIAS rangepose)
 target_link_libraries(rangepose INTERFACE rangepose_globalinit)
+set(_rangepose_installed_targets rangepose rangepose_globalinit)
+set(_rangepose_header_dirs globalinit/include/rangepose)
+if(TARGET rangepose_cost_functions)
+  target_link_libraries(rangepose INTERFACE rangepose_cost_functions)
+  list(APPEND _rangepose_installed_targets rangepose_cost_functions)
+  list(APPEND _rangepose_header_dirs cost_functions/include/rangepose)
+endif()
+if(TARGET rangepose_solvers)
+  target_link_libraries(rangepose INTERFACE rangepose_solvers)
+  list(APPEND _rangepose_installed_targets rangepose_solvers)
+  list(APPEND _rangepose_header_dirs solvers/include/rangepose)
+endif()
 
 add_subdirectory(tools)
 
@@ -87,13 +103,14 @@ if(RANGEPOSE_BUILD_BENCHMARKS)
 endif()
 
 # Install and package config: find_package(rangepose CONFIG REQUIRED).
-install(TARGETS rangepose rangepose_globalinit
+install(TARGETS ${_rangepose_installed_targets}
         EXPORT rangeposeTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY globalinit/include/rangepose
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+foreach(dir ${_rangepose_header_dirs})
+  install(DIRECTORY ${dir} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endforeach()
 set(RANGEPOSE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rangepose)
 install(EXPORT rangeposeTargets NAMESPACE rangepose::
         DESTINATION ${RANGEPOSE_CMAKE_DIR})

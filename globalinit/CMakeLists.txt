@@ -15,6 +15,14 @@ target_include_directories(rangepose_globalinit PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rangepose_globalinit PUBLIC Eigen3::Eigen)
 target_compile_features(rangepose_globalinit PUBLIC cxx_std_17)
+# The SD-WLS kernel is its own object library: with RANGEPOSE_AVX2 only it is
+# compiled with -mavx2 -mfma (it carries a private copy of Eigen, see
+# src/sdwls_kernel.h), so nothing changes for code that links rangepose.
+add_library(rangepose_sdwls_kernel OBJECT src/sdwls_kernel.cc)
+target_link_libraries(rangepose_sdwls_kernel PRIVATE Eigen3::Eigen)
+target_compile_features(rangepose_sdwls_kernel PRIVATE cxx_std_17)
 if(RANGEPOSE_AVX2)
-  target_compile_options(rangepose_globalinit PUBLIC -mavx2 -mfma)
+  target_compile_options(rangepose_sdwls_kernel PRIVATE -mavx2 -mfma)
 endif()
+target_sources(rangepose_globalinit PRIVATE
+  $<TARGET_OBJECTS:rangepose_sdwls_kernel>)

@@ -6,11 +6,6 @@ function(rangepose_add_gtest source)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  # GCC 12 reports a false -Warray-bounds inside its own avxintrin.h when
-  # Eigen vectorises 2-vectors with AVX (GCC bug 106199 and relatives).
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND RANGEPOSE_AVX2)
-    target_compile_options(${name} PRIVATE -Wno-array-bounds)
-  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "RANGEPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
@@ -26,6 +21,14 @@ if(TARGET rangepose_cost_functions)
        ${CMAKE_CURRENT_SOURCE_DIR}/cost_functions/*_test.cc)
   foreach(t ${_cost_function_tests})
     rangepose_add_gtest(${t} rangepose::cost_functions)
+  endforeach()
+endif()
+
+if(TARGET rangepose_solvers)
+  file(GLOB _solver_tests CONFIGURE_DEPENDS
+       ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*_test.cc)
+  foreach(t ${_solver_tests})
+    rangepose_add_gtest(${t} rangepose::solvers)
   endforeach()
 endif()
 

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "rangepose/globalinit/validation.h"
+#include "sdwls_kernel.h"
 #include "sdwls_template.inc"
 
 namespace rangepose {
@@ -20,70 +21,6 @@ namespace tmpl = internal::sdwls_template;
 // Roots kept after polishing on M, before the residual-based polish.
 constexpr double kLooseAcceptTolerance = 1e-4;
 using Complex = std::complex<double>;
-using Matrix8c = Eigen::Matrix<Complex, 8, 8>;
-using ActionMatrix = Eigen::Matrix<double, tmpl::kNumBasis, tmpl::kNumBasis>;
-
-// [m;1] = T n with n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1] (SOLVER_NOTES.md):
-// q1 + i q2 = P / z, q1 - i q2 = Pb z, x + iy = P, c + is = z.
-Matrix8c ToricChangeOfVariables() {
-  const Complex half(0.5, 0.0), ihalf(0.0, 0.5);
-  Matrix8c T = Matrix8c::Zero();
-  T(0, 0) = 1.0;                      // x^2 + y^2 = P Pb
-  T(1, 1) = half, T(1, 2) = half;     // q1
-  T(2, 1) = -ihalf, T(2, 2) = ihalf;  // q2
-  T(3, 3) = half, T(3, 4) = half;     // x
-  T(4, 3) = -ihalf, T(4, 4) = ihalf;  // y
-  T(5, 5) = half, T(5, 6) = half;     // c
-  T(6, 5) = -ihalf, T(6, 6) = ihalf;  // s
-  T(7, 7) = 1.0;
-  return T;
-}
-
-// The real action matrix of multiplication by cos(theta) in the quotient
-// ring, from the elimination template (tools/generate_sdwls_template.cc).
-// Returns false on numerical failure.
-bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
-  static const Matrix8c T = ToricChangeOfVariables();
-  const Matrix8c H = T.transpose() * M.cast<Complex>() * T;  // F = 1/2 n^T H n
-
-  // Coefficients of f0 = dF/dP, f1 = dF/dPb, f2 = z dF/dz.
-  Complex coefficients[3][32] = {};
-  for (const tmpl::CoefficientTerm& t : tmpl::kCoefficientTerms) {
-    coefficients[t.equation][t.coefficient] +=
-        static_cast<double>(t.factor) * H(t.h_row, t.h_col);
-  }
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(tmpl::kNumRows, tmpl::kNumColumns);
-  for (const tmpl::TemplateTerm& t : tmpl::kTemplateTerms) {
-    const Complex& c = coefficients[t.equation][t.coefficient];
-    C(t.row, t.column) += t.factor * (t.part == 0 ? c.real() : c.imag());
-  }
-  // [C_E C_R] [e; r] + C_B b = 0 on the solutions: eliminate the excess and
-  // reducible functions, [e; r] = -X b.
-  // Only the reducible rows of X are needed: forward substitution with L,
-  // then back substitution with the trailing block of U alone.
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu(C.leftCols(tmpl::kNumRows));
-  Eigen::MatrixXd Y = lu.permutationP() * C.rightCols(tmpl::kNumBasis);
-  lu.matrixLU().triangularView<Eigen::UnitLower>().solveInPlace(Y);
-  Eigen::Matrix<double, tmpl::kNumReducible, tmpl::kNumBasis> X_reducible =
-      Y.bottomRows(tmpl::kNumReducible);
-  lu.matrixLU()
-      .bottomRightCorner(tmpl::kNumReducible, tmpl::kNumReducible)
-      .triangularView<Eigen::Upper>()
-      .solveInPlace(X_reducible);
-  if (!X_reducible.allFinite()) return false;
-
-  action->setZero();
-  constexpr int kFirstBasisColumn = tmpl::kNumExcess + tmpl::kNumReducible;
-  for (const tmpl::ActionTerm& t : tmpl::kActionTerms) {
-    if (t.column < kFirstBasisColumn) {
-      action->row(t.basis) -=
-          t.factor * X_reducible.row(t.column - tmpl::kNumExcess);
-    } else {
-      (*action)(t.basis, t.column - kFirstBasisColumn) += t.factor;
-    }
-  }
-  return action->allFinite();
-}
 
 // max_k |g_k| / (|J|^T |M| |m|)_k: the gradient of (13), i.e. 2 x (14a-b),
 // relative to the magnitude of its terms.
@@ -161,20 +98,23 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
   if (!(scale > 0.0)) return -1;
   const Matrix8d Ms = M / scale;
 
-  ActionMatrix action;
-  if (!BuildActionMatrix(Ms, &action)) return -1;
-  Eigen::EigenSolver<ActionMatrix> eigen(action, true);
-  if (eigen.info() != Eigen::Success) return -1;
-  const Eigen::Matrix<Complex, tmpl::kNumBasis, tmpl::kNumBasis> vectors =
-      eigen.eigenvectors();  // returned by value
+  constexpr int kN = internal::kSdWlsBasisSize;
+  static_assert(kN == tmpl::kNumBasis, "kernel and template disagree");
+  double values_re[kN], values_im[kN], vectors_re[kN * kN], vectors_im[kN * kN];
+  if (!internal::SdWlsActionEigen(Ms.data(), values_re, values_im, vectors_re,
+                                  vectors_im)) {
+    return -1;
+  }
 
   for (int k = 0; k < tmpl::kNumBasis; ++k) {
     // Real solutions give real eigenvalues (cos(theta)) with real
     // eigenvectors; nearly real pairs are projected and polished too.
-    const Complex lambda = eigen.eigenvalues()(k);
+    const Complex lambda(values_re[k], values_im[k]);
     if (std::abs(lambda.imag()) > options.real_root_tolerance) continue;
     if (lambda.imag() < 0.0) continue;  // one of a conjugate pair
-    const auto v = vectors.col(k);
+    auto v = [&](int i) {
+      return Complex(vectors_re[k * kN + i], vectors_im[k * kN + i]);
+    };
     const Complex one = v(tmpl::kBasisOne);
     if (!(std::abs(one) > 1e-300)) continue;
     auto value = [&](int index, double factor) {

@@ -1,0 +1,150 @@
+// rangepose: the range residual of one robot-to-robot distance measurement.
+//
+// Trawny & Roumeliotis, ICRA 2010: w = p + C(phi) v - u (eq. 1, 3), and the
+// whitened WLS residual (eq. 5) r = (|w| - z) / sigma, where
+//   [x, y, phi] = p, phi: the relative pose, frame {2} in frame {1};
+//   u: robot 1's position in {1}; v: robot 2's position in {2};
+//   z: the measured distance (m), sigma: its standard deviation (m).
+//
+// Two forms, both with analytic Jacobians (the hot path of i-WLS):
+//   RangeResidual                blocks: relative pose [x, y, phi] (3),
+//                                        robot-1 pose  [x, y, theta] (3),
+//                                        robot-2 pose  [x, y, theta] (3);
+//                                u, v are the blocks' positions; the headings
+//                                do not enter (zero Jacobian columns) but the
+//                                blocks match the odometry residual's.
+//   FixedPositionRangeResidual   block:  relative pose [x, y, phi] (3);
+//                                u, v are known constants.
+// One residual each. At |w| = 0 the gradient of |w| is undefined; the
+// analytic forms then report a zero Jacobian.
+//
+// Ownership: Create returns a new object owned by the caller; passing it to
+// ceres::Problem::AddResidualBlock hands ownership to the problem (default
+// Problem::Options::cost_function_ownership). Invalid input never aborts:
+// the Status overload says what is wrong, the other returns nullptr.
+// Messages name the field; callers add the measurement index.
+//
+//   ceres::CostFunction* cost = nullptr;
+//   Status status = FixedPositionRangeResidual::Create(measurement, &cost);
+//   if (!status.ok()) return status;
+//   problem.AddResidualBlock(cost, nullptr, relative_pose);
+#ifndef RANGEPOSE_COST_FUNCTIONS_RANGE_RESIDUAL_H_
+#define RANGEPOSE_COST_FUNCTIONS_RANGE_RESIDUAL_H_
+
+#include <ceres/sized_cost_function.h>
+
+#include <Eigen/Core>
+#include <cmath>
+
+#include "rangepose/globalinit/status.h"
+#include "rangepose/globalinit/types.h"
+
+namespace rangepose {
+
+// Templated reference of RangeResidual, for ceres::AutoDiffCostFunction<
+// RangeFunctor, 1, 3, 3, 3>. Not differentiable at |w| = 0.
+class RangeFunctor {
+ public:
+  RangeFunctor(double range, double sigma)
+      : range_(range), inv_sigma_(1.0 / sigma) {}
+
+  template <typename T>
+  bool operator()(const T* relative_pose, const T* robot1_pose,
+                  const T* robot2_pose, T* residual) const {
+    using std::cos;
+    using std::sin;
+    using std::sqrt;
+    const T c = cos(relative_pose[2]);
+    const T s = sin(relative_pose[2]);
+    const T wx = relative_pose[0] + c * robot2_pose[0] - s * robot2_pose[1] -
+                 robot1_pose[0];
+    const T wy = relative_pose[1] + s * robot2_pose[0] + c * robot2_pose[1] -
+                 robot1_pose[1];
+    residual[0] = (sqrt(wx * wx + wy * wy) - range_) * inv_sigma_;
+    return true;
+  }
+
+ private:
+  double range_;
+  double inv_sigma_;
+};
+
+// Templated reference of FixedPositionRangeResidual, for
+// ceres::AutoDiffCostFunction<FixedPositionRangeFunctor, 1, 3>.
+class FixedPositionRangeFunctor {
+ public:
+  explicit FixedPositionRangeFunctor(const RangeMeasurement& measurement)
+      : u_(measurement.u),
+        v_(measurement.v),
+        range_(measurement.range),
+        inv_sigma_(1.0 / measurement.sigma) {}
+
+  template <typename T>
+  bool operator()(const T* relative_pose, T* residual) const {
+    using std::cos;
+    using std::sin;
+    using std::sqrt;
+    const T c = cos(relative_pose[2]);
+    const T s = sin(relative_pose[2]);
+    const T wx = relative_pose[0] + c * v_.x() - s * v_.y() - u_.x();
+    const T wy = relative_pose[1] + s * v_.x() + c * v_.y() - u_.y();
+    residual[0] = (sqrt(wx * wx + wy * wy) - range_) * inv_sigma_;
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d u_;
+  Eigen::Vector2d v_;
+  double range_;
+  double inv_sigma_;
+};
+
+// Range residual over relative pose, robot-1 pose and robot-2 pose blocks.
+class RangeResidual final : public ceres::SizedCostFunction<1, 3, 3, 3> {
+ public:
+  // range: finite, > 0 (m); sigma: finite, > 0 (m).
+  static Status Create(double range, double sigma,
+                       ceres::CostFunction** cost_function);
+  // As above; nullptr on invalid input.
+  static ceres::CostFunction* Create(double range, double sigma);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  RangeResidual(double range, double sigma)
+      : range_(range), inv_sigma_(1.0 / sigma) {}
+
+  double range_;
+  double inv_sigma_;
+};
+
+// Range residual with known positions u, v: the relative pose is the only
+// block. Uses measurement.u, .v, .range and .sigma.
+class FixedPositionRangeResidual final : public ceres::SizedCostFunction<1, 3> {
+ public:
+  // u, v finite; range finite, > 0 (m); sigma finite, > 0 (m).
+  static Status Create(const RangeMeasurement& measurement,
+                       ceres::CostFunction** cost_function);
+  // As above; nullptr on invalid input.
+  static ceres::CostFunction* Create(const RangeMeasurement& measurement);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  explicit FixedPositionRangeResidual(const RangeMeasurement& measurement)
+      : u_(measurement.u),
+        v_(measurement.v),
+        range_(measurement.range),
+        inv_sigma_(1.0 / measurement.sigma) {}
+
+  Eigen::Vector2d u_;
+  Eigen::Vector2d v_;
+  double range_;
+  double inv_sigma_;
+};
+
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_COST_FUNCTIONS_RANGE_RESIDUAL_H_

@@ -1,0 +1,38 @@
+#include "rangepose/cost_functions/pose2_manifold.h"
+
+#include <Eigen/Core>
+#include <cmath>
+
+#include "rangepose/globalinit/types.h"
+
+namespace rangepose {
+
+bool Pose2Manifold::Plus(const double* x, const double* delta,
+                         double* x_plus_delta) const {
+  x_plus_delta[0] = x[0] + delta[0];
+  x_plus_delta[1] = x[1] + delta[1];
+  x_plus_delta[2] = WrapAngle(x[2] + delta[2]);
+  return std::isfinite(x_plus_delta[0]) && std::isfinite(x_plus_delta[1]) &&
+         std::isfinite(x_plus_delta[2]);
+}
+
+bool Pose2Manifold::PlusJacobian(const double* /*x*/, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix3d>(jacobian).setIdentity();
+  return true;
+}
+
+bool Pose2Manifold::Minus(const double* y, const double* x,
+                          double* y_minus_x) const {
+  y_minus_x[0] = y[0] - x[0];
+  y_minus_x[1] = y[1] - x[1];
+  y_minus_x[2] = WrapAngle(y[2] - x[2]);
+  return std::isfinite(y_minus_x[0]) && std::isfinite(y_minus_x[1]) &&
+         std::isfinite(y_minus_x[2]);
+}
+
+bool Pose2Manifold::MinusJacobian(const double* /*x*/, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix3d>(jacobian).setIdentity();
+  return true;
+}
+
+}  // namespace rangepose

@@ -1,0 +1,125 @@
+// rangepose: the estimation pipeline (one call).
+//
+// Estimate() runs (Trawny & Roumeliotis, ICRA 2010):
+//   (a) input validation;
+//   (b) pass 1: the globally optimal SD-WLS pose (Sec. IV) with range noise
+//       only (or the linear method, a given pose, or the caller's own
+//       initializer);
+//   (c) with odometry: each robot's increment covariances are propagated
+//       along its pose chain, the squared-distance residuals are relinearised
+//       at pass 1's answer and SD-WLS is solved again with R'_eff (Sec. VI);
+//   (d) Ceres refinement of the maximum-likelihood cost (5): the relative
+//       pose block, plus one pose block per robot per measurement tied by
+//       odometry residuals when odometry is given (first poses held
+//       constant); otherwise the positions are constants;
+//   (e) the 3 x 3 marginal covariance of (x, y, theta) from ceres::Covariance.
+// A rank-deficient information matrix gives StatusCode::kUnobservable with the
+// lost direction named, never a confident number.
+//
+// Usage:
+//   rangepose::EstimationProblem problem;
+//   problem.measurements = ...;            // u, v, range, sigma
+//   rangepose::EstimateResult r = rangepose::Estimate(problem);
+//   if (r.status.ok()) use(r.pose, r.covariance);
+#ifndef RANGEPOSE_SOLVERS_ESTIMATOR_H_
+#define RANGEPOSE_SOLVERS_ESTIMATOR_H_
+
+#include <ceres/solver.h>
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "rangepose/globalinit/sdwls_solver.h"
+#include "rangepose/globalinit/status.h"
+#include "rangepose/globalinit/types.h"
+
+namespace rangepose {
+
+// Each robot's own poses at the N measurement times (robot 1 in {1}, robot 2
+// in {2}; their positions must equal the measurements' u, v) and the
+// covariances of the N - 1 odometry increments between consecutive ones
+// (expressed in the earlier pose's frame, order x, y, theta).
+struct OdometryData {
+  std::vector<Pose2> robot1_poses;
+  std::vector<Pose2> robot2_poses;
+  std::vector<Eigen::Matrix3d> robot1_increment_covariances;
+  std::vector<Eigen::Matrix3d> robot2_increment_covariances;
+};
+
+struct EstimationProblem {
+  std::vector<RangeMeasurement> measurements;
+  bool has_range_covariance = false;
+  Eigen::MatrixXd range_covariance;  // N x N, replaces the sigmas when set.
+  bool has_odometry = false;
+  OdometryData odometry;
+};
+
+// The caller's own initializer.
+class RelativePoseInitializer {
+ public:
+  virtual ~RelativePoseInitializer() = default;
+  virtual Status Initialize(const EstimationProblem& problem,
+                            Pose2* pose) const = 0;
+};
+
+enum class InitializerType { kSdWls, kLinear, kGiven, kCustom };
+enum class RobustLossType { kNone, kHuber, kCauchy };
+
+struct EstimatorOptions {
+  // Pass 1. Default kSdWls (the global optimum of (13)).
+  InitializerType initializer = InitializerType::kSdWls;
+  Pose2 initial_pose;  // used with kGiven.
+  // Used with kCustom; not owned, must outlive the call. Default null.
+  const RelativePoseInitializer* custom_initializer = nullptr;
+  SdWlsOptions sdwls;  // options of both SD-WLS passes.
+  // Pass 2 (odometry relinearisation) when odometry is given. Default true.
+  bool second_pass = true;
+  // Ceres refinement of (5) (with odometry residuals). Default true.
+  bool refine = true;
+  // Robust loss on the whitened range residuals. Default kNone.
+  RobustLossType loss = RobustLossType::kNone;
+  // Loss scale in units of the whitened residual (sigmas). Default 2.0.
+  double loss_scale = 2.0;
+  // Marginal covariance of the relative pose. Default true.
+  bool compute_covariance = true;
+  // Passed to ceres::Solve; defaults: DENSE_QR (DENSE_SCHUR with odometry
+  // blocks is chosen automatically when this is left at DENSE_QR and the
+  // problem has robot pose blocks), 100 iterations, silent.
+  ceres::Solver::Options solver_options = DefaultSolverOptions();
+
+  static ceres::Solver::Options DefaultSolverOptions();
+  bool IsValid(std::string* error) const;
+};
+
+struct EstimateStage {
+  std::string name;  // "sdwls", "linear", "given", "custom",
+                     // "sdwls_relinearized", "refine"
+  Pose2 pose;
+  double cost = 0.0;  // the stage's own cost: (13) for SD-WLS, (5) for refine
+  std::vector<SdWlsStationaryPoint> candidates;  // SD-WLS stages only
+  double seconds = 0.0;
+};
+
+struct EstimateResult {
+  Status status;
+  Pose2 pose;  // the final answer (frame {2} in frame {1})
+  double cost = 0.0;
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
+  std::vector<EstimateStage> stages;
+  // Ceres refinement diagnostics (when refine is on).
+  ceres::TerminationType termination = ceres::FAILURE;
+  int iterations = 0;
+  std::string ceres_brief_report;
+  // Eigenvalues of the marginal information matrix (ascending), when it was
+  // computed; the basis of the observability check.
+  Eigen::Vector3d information_eigenvalues = Eigen::Vector3d::Zero();
+};
+
+EstimateResult Estimate(const EstimationProblem& problem,
+                        const EstimatorOptions& options = EstimatorOptions());
+
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_SOLVERS_ESTIMATOR_H_

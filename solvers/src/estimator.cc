@@ -1,0 +1,512 @@
+#include "rangepose/solvers/estimator.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rangepose/cost_functions/correlated_range_residual.h"
+#include "rangepose/cost_functions/odometry_residual.h"
+#include "rangepose/cost_functions/pose2_manifold.h"
+#include "rangepose/cost_functions/range_residual.h"
+#include "rangepose/globalinit/linear_five_distance.h"
+#include "rangepose/globalinit/odometry.h"
+#include "rangepose/globalinit/validation.h"
+
+namespace rangepose {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Marginal information of the relative pose is rank deficient below this
+// reciprocal condition number (after scaling translation by the data's length
+// scale so the three directions are comparable).
+constexpr double kMinReciprocalCondition = 1e-10;
+
+Status ValidateOdometry(const EstimationProblem& problem) {
+  const OdometryData& odo = problem.odometry;
+  const size_t n = problem.measurements.size();
+  if (odo.robot1_poses.size() != n || odo.robot2_poses.size() != n) {
+    return Status::InvalidArgument(
+        "odometry: need one pose per measurement for each robot (got " +
+        std::to_string(odo.robot1_poses.size()) + " and " +
+        std::to_string(odo.robot2_poses.size()) + " for " + std::to_string(n) +
+        " measurements)");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const RangeMeasurement& m = problem.measurements[i];
+    const double tol = 1e-9 * (1.0 + m.u.norm() + m.v.norm());
+    if ((odo.robot1_poses[i].translation() - m.u).norm() > tol ||
+        (odo.robot2_poses[i].translation() - m.v).norm() > tol) {
+      return Status::InvalidArgument(
+          "measurements[" + std::to_string(i) +
+          "]: the odometry poses' positions must equal u and v");
+    }
+  }
+  Eigen::MatrixXd unused;
+  Status status = PropagateOdometryCovariance(
+      odo.robot1_poses, odo.robot1_increment_covariances, nullptr, &unused);
+  if (!status.ok())
+    return Status::InvalidArgument("robot 1 " + status.message());
+  status = PropagateOdometryCovariance(
+      odo.robot2_poses, odo.robot2_increment_covariances, nullptr, &unused);
+  if (!status.ok())
+    return Status::InvalidArgument("robot 2 " + status.message());
+  return Status::Ok();
+}
+
+EstimateStage SdWlsStage(const char* name, const SdWlsResult& r,
+                         double seconds) {
+  EstimateStage stage;
+  stage.name = name;
+  stage.pose = r.pose;
+  stage.cost = r.cost;
+  stage.candidates = r.stationary_points;
+  stage.seconds = seconds;
+  return stage;
+}
+
+// Pass 1: the initial relative pose.
+Status Initialize(const EstimationProblem& problem,
+                  const EstimatorOptions& options, EstimateResult* result) {
+  const auto start = Clock::now();
+  EstimateStage stage;
+  switch (options.initializer) {
+    case InitializerType::kSdWls: {
+      const SdWlsResult r =
+          problem.has_range_covariance
+              ? SolveSdWls(problem.measurements, problem.range_covariance,
+                           options.sdwls)
+              : SolveSdWls(problem.measurements, options.sdwls);
+      if (!r.status.ok()) return r.status;
+      stage = SdWlsStage("sdwls", r, SecondsSince(start));
+      break;
+    }
+    case InitializerType::kLinear: {
+      const LinearFiveDistanceResult r =
+          SolveLinearFiveDistance(problem.measurements);
+      if (!r.status.ok()) return r.status;
+      stage.name = "linear";
+      stage.pose = r.pose;
+      break;
+    }
+    case InitializerType::kGiven:
+      stage.name = "given";
+      stage.pose = options.initial_pose;
+      break;
+    case InitializerType::kCustom: {
+      stage.name = "custom";
+      const Status s =
+          options.custom_initializer->Initialize(problem, &stage.pose);
+      if (!s.ok()) return s;
+      break;
+    }
+  }
+  if (options.initializer != InitializerType::kSdWls) {
+    Matrix8d M;
+    if (problem.has_range_covariance) {
+      if (SdWlsDataMatrix(problem.measurements, problem.range_covariance, &M)
+              .ok()) {
+        stage.cost = SdWlsCost(M, stage.pose);
+      }
+    } else {
+      stage.cost = SdWlsCost(SdWlsDataMatrix(problem.measurements), stage.pose);
+    }
+    stage.seconds = SecondsSince(start);
+  }
+  result->pose = stage.pose;
+  result->cost = stage.cost;
+  result->stages.push_back(stage);
+  return Status::Ok();
+}
+
+// Pass 2: SD-WLS with the odometry uncertainty folded into R'_eff.
+void SecondPass(const EstimationProblem& problem,
+                const EstimatorOptions& options, EstimateResult* result) {
+  const auto start = Clock::now();
+  OdometryPositionCovariance positions;
+  const OdometryData& odo = problem.odometry;
+  if (!PropagateOdometryCovariance(odo.robot1_poses,
+                                   odo.robot1_increment_covariances, nullptr,
+                                   &positions.robot1)
+           .ok() ||
+      !PropagateOdometryCovariance(odo.robot2_poses,
+                                   odo.robot2_increment_covariances, nullptr,
+                                   &positions.robot2)
+           .ok()) {
+    return;  // validated before; cannot happen
+  }
+  const SdWlsResult r = SolveSdWlsSecondPass(
+      problem.measurements,
+      problem.has_range_covariance ? &problem.range_covariance : nullptr,
+      positions, result->pose, options.sdwls);
+  if (!r.status.ok()) return;  // keep pass 1's answer
+  result->stages.push_back(
+      SdWlsStage("sdwls_relinearized", r, SecondsSince(start)));
+  result->pose = r.pose;
+  result->cost = r.cost;
+}
+
+ceres::LossFunction* MakeLoss(const EstimatorOptions& options) {
+  switch (options.loss) {
+    case RobustLossType::kHuber:
+      return new ceres::HuberLoss(options.loss_scale);
+    case RobustLossType::kCauchy:
+      return new ceres::CauchyLoss(options.loss_scale);
+    case RobustLossType::kNone:
+      break;
+  }
+  return nullptr;
+}
+
+double LengthScale(const std::vector<RangeMeasurement>& measurements) {
+  double sum = 0.0;
+  for (const RangeMeasurement& m : measurements) sum += m.range * m.range;
+  return std::sqrt(sum / std::max<size_t>(measurements.size(), 1));
+}
+
+// Names the direction that the information matrix does not constrain.
+std::string LostDirection(const Eigen::Matrix3d& information, double length) {
+  const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * information * D);
+  const Eigen::Vector3d v = eig.eigenvectors().col(0);
+  const double translation = v.head<2>().norm(), rotation = std::abs(v(2));
+  if (rotation > 0.9) return "the rotation";
+  if (translation > 0.9) return "the translation";
+  return "a combination of translation and rotation";
+}
+
+// Problem blocks. Owned here; the problem owns cost, loss and manifold objects.
+struct Blocks {
+  double relative[3];
+  std::vector<std::array<double, 3>> robot1, robot2;
+};
+
+Status BuildProblem(const EstimationProblem& input,
+                    const EstimatorOptions& options, Blocks* blocks,
+                    ceres::Problem* problem) {
+  const std::vector<RangeMeasurement>& ms = input.measurements;
+  const int n = static_cast<int>(ms.size());
+  auto* manifold = new Pose2Manifold;  // owned by the problem once set
+  problem->AddParameterBlock(blocks->relative, 3, manifold);
+  ceres::LossFunction* loss = MakeLoss(options);
+  if (!input.has_odometry) {
+    if (input.has_range_covariance) {
+      ceres::CostFunction* cost = nullptr;
+      const Status s =
+          CorrelatedRangeResidual::Create(ms, input.range_covariance, &cost);
+      if (!s.ok()) return s;
+      problem->AddResidualBlock(cost, loss, blocks->relative);
+    } else {
+      for (int i = 0; i < n; ++i) {
+        ceres::CostFunction* cost = nullptr;
+        const Status s = FixedPositionRangeResidual::Create(ms[i], &cost);
+        if (!s.ok()) {
+          return Status::InvalidArgument("measurements[" + std::to_string(i) +
+                                         "]: " + s.message());
+        }
+        problem->AddResidualBlock(cost, loss, blocks->relative);
+      }
+    }
+    return Status::Ok();
+  }
+  // Odometry: one pose block per robot per measurement.
+  const OdometryData& odo = input.odometry;
+  blocks->robot1.resize(n);
+  blocks->robot2.resize(n);
+  for (int i = 0; i < n; ++i) {
+    blocks->robot1[i] = {odo.robot1_poses[i].x, odo.robot1_poses[i].y,
+                         odo.robot1_poses[i].theta};
+    blocks->robot2[i] = {odo.robot2_poses[i].x, odo.robot2_poses[i].y,
+                         odo.robot2_poses[i].theta};
+    problem->AddParameterBlock(blocks->robot1[i].data(), 3, manifold);
+    problem->AddParameterBlock(blocks->robot2[i].data(), 3, manifold);
+  }
+  // The first poses define the robots' frames.
+  problem->SetParameterBlockConstant(blocks->robot1[0].data());
+  problem->SetParameterBlockConstant(blocks->robot2[0].data());
+  for (int robot = 0; robot < 2; ++robot) {
+    const std::vector<Pose2>& poses =
+        robot == 0 ? odo.robot1_poses : odo.robot2_poses;
+    const std::vector<Eigen::Matrix3d>& covariances =
+        robot == 0 ? odo.robot1_increment_covariances
+                   : odo.robot2_increment_covariances;
+    std::vector<std::array<double, 3>>& b =
+        robot == 0 ? blocks->robot1 : blocks->robot2;
+    for (int k = 1; k < n; ++k) {
+      ceres::CostFunction* cost = nullptr;
+      const Status s = OdometryResidual::Create(Between(poses[k - 1], poses[k]),
+                                                covariances[k - 1], &cost);
+      if (!s.ok()) {
+        return Status::InvalidArgument("robot " + std::to_string(robot + 1) +
+                                       " odometry increment " +
+                                       std::to_string(k) + ": " + s.message());
+      }
+      problem->AddResidualBlock(cost, nullptr, b[k - 1].data(), b[k].data());
+    }
+  }
+  if (input.has_range_covariance) {
+    Eigen::VectorXd ranges(n);
+    for (int i = 0; i < n; ++i) ranges(i) = ms[i].range;
+    ceres::CostFunction* cost = nullptr;
+    const Status s = CorrelatedRangeRobotPoseResidual::Create(
+        ranges, input.range_covariance, &cost);
+    if (!s.ok()) return s;
+    std::vector<double*> parameters = {blocks->relative};
+    for (int i = 0; i < n; ++i) parameters.push_back(blocks->robot1[i].data());
+    for (int i = 0; i < n; ++i) parameters.push_back(blocks->robot2[i].data());
+    problem->AddResidualBlock(cost, loss, parameters);
+  } else {
+    for (int i = 0; i < n; ++i) {
+      ceres::CostFunction* cost = nullptr;
+      const Status s = RangeResidual::Create(ms[i].range, ms[i].sigma, &cost);
+      if (!s.ok()) {
+        return Status::InvalidArgument("measurements[" + std::to_string(i) +
+                                       "]: " + s.message());
+      }
+      problem->AddResidualBlock(cost, loss, blocks->relative,
+                                blocks->robot1[i].data(),
+                                blocks->robot2[i].data());
+    }
+  }
+  return Status::Ok();
+}
+
+// Marginal information of the relative pose from the problem's Jacobian
+// (dense; used for the observability diagnosis).
+bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
+                         Eigen::Matrix3d* information) {
+  std::vector<double*> parameters = {const_cast<double*>(blocks.relative)};
+  for (const auto& b : blocks.robot1) {
+    if (!problem->IsParameterBlockConstant(b.data())) {
+      parameters.push_back(const_cast<double*>(b.data()));
+    }
+  }
+  for (const auto& b : blocks.robot2) {
+    if (!problem->IsParameterBlockConstant(b.data())) {
+      parameters.push_back(const_cast<double*>(b.data()));
+    }
+  }
+  const int num_parameters = 3 * static_cast<int>(parameters.size());
+  if (num_parameters > 3000) return false;  // too large for a dense check
+  ceres::Problem::EvaluateOptions evaluate;
+  evaluate.parameter_blocks = parameters;
+  ceres::CRSMatrix crs;
+  if (!problem->Evaluate(evaluate, nullptr, nullptr, nullptr, &crs)) {
+    return false;
+  }
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r) {
+    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) {
+      J(r, crs.cols[k]) = crs.values[k];
+    }
+  }
+  const Eigen::MatrixXd I = J.transpose() * J;
+  const int rest = num_parameters - 3;
+  Eigen::Matrix3d marginal = I.topLeftCorner<3, 3>();
+  if (rest > 0) {
+    const Eigen::MatrixXd Irr = I.bottomRightCorner(rest, rest);
+    const Eigen::MatrixXd IrT = I.bottomLeftCorner(rest, 3);
+    marginal -= IrT.transpose() * Irr.ldlt().solve(IrT);
+  }
+  *information = 0.5 * (marginal + marginal.transpose());
+  return information->allFinite();
+}
+
+// Local minima of the SD-WLS stage to start the refinement from: the WLS
+// cost (5) can order nearby minima differently from (13).
+constexpr int kMaxRefinementStarts = 4;
+
+void Refine(const EstimationProblem& input, const EstimatorOptions& options,
+            EstimateResult* result) {
+  const auto start = Clock::now();
+  std::vector<Pose2> starts = {result->pose};
+  const EstimateStage& last = result->stages.back();
+  for (const SdWlsStationaryPoint& sp : last.candidates) {
+    if (static_cast<int>(starts.size()) >= kMaxRefinementStarts) break;
+    if (!sp.is_minimum) continue;
+    const Pose2& p = sp.pose;
+    if (std::hypot(p.x - result->pose.x, p.y - result->pose.y) +
+            std::abs(WrapAngle(p.theta - result->pose.theta)) >
+        1e-9) {
+      starts.push_back(p);
+    }
+  }
+
+  std::unique_ptr<Blocks> blocks;
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Summary summary;
+  for (const Pose2& initial : starts) {
+    auto candidate_blocks = std::make_unique<Blocks>();
+    candidate_blocks->relative[0] = initial.x;
+    candidate_blocks->relative[1] = initial.y;
+    candidate_blocks->relative[2] = initial.theta;
+    auto candidate_problem = std::make_unique<ceres::Problem>();
+    result->status = BuildProblem(input, options, candidate_blocks.get(),
+                                  candidate_problem.get());
+    if (!result->status.ok()) return;
+    ceres::Solver::Options solver_options = options.solver_options;
+    if (input.has_odometry &&
+        solver_options.linear_solver_type == ceres::DENSE_QR &&
+        input.measurements.size() > 50) {
+      solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    }
+    ceres::Solver::Summary candidate_summary;
+    ceres::Solve(solver_options, candidate_problem.get(), &candidate_summary);
+    if (!candidate_summary.IsSolutionUsable()) continue;
+    if (problem == nullptr ||
+        candidate_summary.final_cost < summary.final_cost) {
+      blocks = std::move(candidate_blocks);
+      problem = std::move(candidate_problem);
+      summary = candidate_summary;
+    }
+  }
+  if (problem == nullptr) {
+    result->status = Status::SolverFailure(
+        "Ceres refinement failed from every start: " + summary.message);
+    return;
+  }
+  result->termination = summary.termination_type;
+  result->iterations = static_cast<int>(summary.iterations.size());
+  result->ceres_brief_report = summary.BriefReport();
+  result->pose = Pose2{blocks->relative[0], blocks->relative[1],
+                       WrapAngle(blocks->relative[2])};
+  result->cost = summary.final_cost;  // 1/2 sum of squared whitened residuals
+  EstimateStage stage;
+  stage.name = "refine";
+  stage.pose = result->pose;
+  stage.cost = result->cost;
+
+  // Observability: the marginal information of the relative pose.
+  const double length = LengthScale(input.measurements);
+  Eigen::Matrix3d information;
+  bool have_information =
+      MarginalInformation(problem.get(), *blocks, &information);
+  if (have_information) {
+    const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * information * D,
+                                                       Eigen::EigenvaluesOnly);
+    result->information_eigenvalues = eig.eigenvalues();
+    const double top = std::max(eig.eigenvalues()(2), 1e-300);
+    if (!(eig.eigenvalues()(0) > kMinReciprocalCondition * top)) {
+      result->status = Status::Unobservable(
+          "the pose is not fully observable: the information matrix leaves " +
+          LostDirection(information, length) +
+          " undetermined; the robots must move more (both of them, not in "
+          "rigid formation) between measurements");
+    }
+  }
+  if (result->status.ok() && options.compute_covariance) {
+    ceres::Covariance::Options covariance_options;
+    covariance_options.algorithm_type =
+        input.has_odometry && input.measurements.size() > 200
+            ? ceres::SPARSE_QR
+            : ceres::DENSE_SVD;
+    ceres::Covariance covariance(covariance_options);
+    std::vector<std::pair<const double*, const double*>> pairs = {
+        {blocks->relative, blocks->relative}};
+    if (covariance.Compute(pairs, problem.get())) {
+      double c[9];
+      covariance.GetCovarianceBlockInTangentSpace(blocks->relative,
+                                                  blocks->relative, c);
+      result->covariance =
+          Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c);
+      result->has_covariance = true;
+    } else {
+      std::string direction = "some direction";
+      if (have_information) direction = LostDirection(information, length);
+      result->status = Status::Unobservable(
+          "the covariance of the relative pose cannot be computed: the "
+          "information matrix is rank deficient (" +
+          direction + " is undetermined)");
+    }
+  }
+  stage.seconds = SecondsSince(start);
+  result->stages.push_back(stage);
+}
+
+}  // namespace
+
+ceres::Solver::Options EstimatorOptions::DefaultSolverOptions() {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = 100;
+  o.function_tolerance = 1e-12;
+  o.gradient_tolerance = 1e-12;
+  o.parameter_tolerance = 1e-12;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  o.num_threads = 1;
+  return o;
+}
+
+bool EstimatorOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& message) {
+    if (error != nullptr) *error = message;
+    return false;
+  };
+  if (initializer == InitializerType::kCustom &&
+      custom_initializer == nullptr) {
+    return fail("initializer is kCustom but custom_initializer is null");
+  }
+  if (initializer == InitializerType::kGiven &&
+      (!std::isfinite(initial_pose.x) || !std::isfinite(initial_pose.y) ||
+       !std::isfinite(initial_pose.theta))) {
+    return fail("initial_pose is not finite");
+  }
+  if (loss != RobustLossType::kNone &&
+      !(loss_scale > 0.0 && std::isfinite(loss_scale))) {
+    return fail("loss_scale must be finite and > 0");
+  }
+  std::string sdwls_error;
+  if (!sdwls.IsValid(&sdwls_error)) return fail("sdwls: " + sdwls_error);
+  std::string ceres_error;
+  if (!solver_options.IsValid(&ceres_error)) {
+    return fail("solver_options: " + ceres_error);
+  }
+  return true;
+}
+
+EstimateResult Estimate(const EstimationProblem& problem,
+                        const EstimatorOptions& options) {
+  EstimateResult result;
+  std::string error;
+  if (!options.IsValid(&error)) {
+    result.status = Status::InvalidArgument("EstimatorOptions: " + error);
+    return result;
+  }
+  result.status = ValidateMeasurements(problem.measurements, 3,
+                                       !problem.has_range_covariance);
+  if (result.status.ok() && problem.has_range_covariance) {
+    result.status =
+        ValidateRangeCovariance(problem.range_covariance,
+                                static_cast<int>(problem.measurements.size()));
+  }
+  if (result.status.ok() && problem.has_odometry) {
+    result.status = ValidateOdometry(problem);
+  }
+  if (result.status.ok()) {
+    result.status = CheckRotationObservable(problem.measurements);
+  }
+  if (!result.status.ok()) return result;
+
+  result.status = Initialize(problem, options, &result);
+  if (!result.status.ok()) return result;
+  if (problem.has_odometry && options.second_pass) {
+    SecondPass(problem, options, &result);
+  }
+  if (options.refine) Refine(problem, options, &result);
+  return result;
+}
+
+}  // namespace rangepose
