@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "loss.h"
 #include "rangepose/cost_functions/correlated_range_residual.h"
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
@@ -157,18 +158,6 @@ void SecondPass(const EstimationProblem& problem,
   result->cost = r.cost;
 }
 
-ceres::LossFunction* MakeLoss(const EstimatorOptions& options) {
-  switch (options.loss) {
-    case RobustLossType::kHuber:
-      return new ceres::HuberLoss(options.loss_scale);
-    case RobustLossType::kCauchy:
-      return new ceres::CauchyLoss(options.loss_scale);
-    case RobustLossType::kNone:
-      break;
-  }
-  return nullptr;
-}
-
 double LengthScale(const std::vector<RangeMeasurement>& measurements) {
   double sum = 0.0;
   for (const RangeMeasurement& m : measurements) sum += m.range * m.range;
@@ -199,7 +188,8 @@ Status BuildProblem(const EstimationProblem& input,
   const int n = static_cast<int>(ms.size());
   auto* manifold = new Pose2Manifold;  // owned by the problem once set
   problem->AddParameterBlock(blocks->relative, 3, manifold);
-  ceres::LossFunction* loss = MakeLoss(options);
+  ceres::LossFunction* loss =
+      internal::MakeLoss(options.loss, options.loss_scale);
   if (!input.has_odometry) {
     if (input.has_range_covariance) {
       ceres::CostFunction* cost = nullptr;

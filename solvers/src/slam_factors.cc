@@ -1,11 +1,10 @@
 #include "rangepose/solvers/slam_factors.h"
 
-#include <ceres/loss_function.h>
-
 #include <cmath>
 #include <memory>
 #include <string>
 
+#include "loss.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
 #include "rangepose/cost_functions/range_residual.h"
 
@@ -49,12 +48,8 @@ Status AddRangeFactors(const std::vector<RangeMeasurement>& measurements,
     }
     costs.emplace_back(cost);
   }
-  ceres::LossFunction* loss = nullptr;
-  if (options.loss == RobustLossType::kHuber) {
-    loss = new ceres::HuberLoss(options.loss_scale);
-  } else if (options.loss == RobustLossType::kCauchy) {
-    loss = new ceres::CauchyLoss(options.loss_scale);
-  }
+  ceres::LossFunction* loss =
+      internal::MakeLoss(options.loss, options.loss_scale);
   if (!problem->HasParameterBlock(relative_pose)) {
     problem->AddParameterBlock(relative_pose, 3, new Pose2Manifold);
   } else if (problem->GetManifold(relative_pose) == nullptr) {
