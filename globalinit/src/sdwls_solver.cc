@@ -86,6 +86,29 @@ bool SdWlsOptions::IsValid(std::string* error) const {
 
 namespace {
 
+// Adds `point` to `points` unless a root already there polished to the same
+// place (within `tolerance`, relative); then the better converged one stays.
+void MergeStationaryPoint(const SdWlsStationaryPoint& point, double tolerance,
+                          std::vector<SdWlsStationaryPoint>* points) {
+  for (SdWlsStationaryPoint& other : *points) {
+    const double distance =
+        std::hypot(other.pose.x - point.pose.x, other.pose.y - point.pose.y) +
+        std::abs(WrapAngle(other.pose.theta - point.pose.theta));
+    if (distance < tolerance * (1.0 + point.pose.translation().norm())) {
+      if (point.polynomial_residual < other.polynomial_residual) other = point;
+      return;
+    }
+  }
+  points->push_back(point);
+}
+
+void SortByCost(std::vector<SdWlsStationaryPoint>* points) {
+  std::sort(points->begin(), points->end(),
+            [](const SdWlsStationaryPoint& a, const SdWlsStationaryPoint& b) {
+              return a.cost < b.cost;
+            });
+}
+
 // The real stationary points of 1/2 [m;1]^T M [m;1]; roots whose polished
 // relative gradient is below `accept_tolerance` are kept.
 int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
@@ -147,26 +170,9 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
     point.is_minimum = curvature.eigenvalues()(0) > 0.0;
 
     // Merge roots that polished to the same point.
-    bool duplicate = false;
-    for (SdWlsStationaryPoint& other : *points) {
-      const double distance =
-          std::hypot(other.pose.x - point.pose.x, other.pose.y - point.pose.y) +
-          std::abs(WrapAngle(other.pose.theta - point.pose.theta));
-      const double size = 1.0 + point.pose.translation().norm();
-      if (distance < options.duplicate_tolerance * size) {
-        duplicate = true;
-        if (point.polynomial_residual < other.polynomial_residual) {
-          other = point;
-        }
-        break;
-      }
-    }
-    if (!duplicate) points->push_back(point);
+    MergeStationaryPoint(point, options.duplicate_tolerance, points);
   }
-  std::sort(points->begin(), points->end(),
-            [](const SdWlsStationaryPoint& a, const SdWlsStationaryPoint& b) {
-              return a.cost < b.cost;
-            });
+  SortByCost(points);
   return tmpl::kNumBasis;
 }
 
@@ -511,26 +517,10 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   for (SdWlsStationaryPoint& point : candidates) {
     model.Refine(options.max_polish_iterations, &point);
     if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
-    bool duplicate = false;
-    for (SdWlsStationaryPoint& other : result.stationary_points) {
-      const double distance =
-          std::hypot(other.pose.x - point.pose.x, other.pose.y - point.pose.y) +
-          std::abs(WrapAngle(other.pose.theta - point.pose.theta));
-      if (distance < options.duplicate_tolerance *
-                         (1.0 + point.pose.translation().norm())) {
-        duplicate = true;
-        if (point.polynomial_residual < other.polynomial_residual) {
-          other = point;
-        }
-        break;
-      }
-    }
-    if (!duplicate) result.stationary_points.push_back(point);
+    MergeStationaryPoint(point, options.duplicate_tolerance,
+                         &result.stationary_points);
   }
-  std::sort(result.stationary_points.begin(), result.stationary_points.end(),
-            [](const SdWlsStationaryPoint& a, const SdWlsStationaryPoint& b) {
-              return a.cost < b.cost;
-            });
+  SortByCost(&result.stationary_points);
   for (SdWlsStationaryPoint& point : result.stationary_points) {
     point.pose = normalization.Unapply(point.pose);
   }
