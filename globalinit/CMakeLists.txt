@@ -7,6 +7,7 @@ add_library(rangepose_globalinit
   src/sdwls_solver.cc
   src/linear_five_distance.cc
   src/odometry.cc
+  src/squared_residual_covariance.cc
 )
 add_library(rangepose::globalinit ALIAS rangepose_globalinit)
 set_target_properties(rangepose_globalinit PROPERTIES EXPORT_NAME globalinit)

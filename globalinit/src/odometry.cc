@@ -1,6 +1,7 @@
 #include "rangepose/globalinit/odometry.h"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -8,19 +9,17 @@ namespace rangepose {
 
 Pose2 Between(const Pose2& a, const Pose2& b) { return a.Inverse().Compose(b); }
 
-Status PropagateOdometryCovariance(
+Status ValidateOdometryChain(
     const std::vector<Pose2>& poses,
-    const std::vector<Eigen::Matrix3d>& increment_covariances,
-    Eigen::MatrixXd* pose_covariance, Eigen::MatrixXd* position_covariance) {
-  const Eigen::Index n = static_cast<Eigen::Index>(poses.size());
-  if (n == 0 || increment_covariances.size() + 1 != poses.size()) {
+    const std::vector<Eigen::Matrix3d>& increment_covariances) {
+  if (poses.empty() || increment_covariances.size() + 1 != poses.size()) {
     return Status::InvalidArgument(
         "need one odometry increment covariance per consecutive pair of "
         "poses: got " +
         std::to_string(poses.size()) + " poses and " +
         std::to_string(increment_covariances.size()) + " covariances");
   }
-  for (Eigen::Index k = 0; k < n; ++k) {
+  for (size_t k = 0; k < poses.size(); ++k) {
     const Pose2& p = poses[k];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.theta)) {
       return Status::InvalidArgument("odometry pose " + std::to_string(k) +
@@ -44,15 +43,34 @@ Status PropagateOdometryCovariance(
                                      " is not positive semi-definite");
     }
   }
+  return Status::Ok();
+}
+
+Eigen::Matrix3d OdometryErrorTransition(const Pose2& previous,
+                                        const Pose2& current) {
+  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  F(0, 2) = -(current.y - previous.y);  // J (t_k - t_{k-1})
+  F(1, 2) = current.x - previous.x;
+  return F;
+}
+
+Eigen::Matrix3d OdometryNoiseInput(const Pose2& previous) {
+  Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
+  G.topLeftCorner<2, 2>() = previous.rotation();
+  return G;
+}
+
+Status PropagateOdometryCovariance(
+    const std::vector<Pose2>& poses,
+    const std::vector<Eigen::Matrix3d>& increment_covariances,
+    Eigen::MatrixXd* pose_covariance, Eigen::MatrixXd* position_covariance) {
+  const Status status = ValidateOdometryChain(poses, increment_covariances);
+  if (!status.ok()) return status;
+  const Eigen::Index n = static_cast<Eigen::Index>(poses.size());
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3 * n, 3 * n);  // x_0 is exact
   for (Eigen::Index k = 1; k < n; ++k) {
-    const Pose2& prev = poses[k - 1];
-    const Pose2& cur = poses[k];
-    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
-    F(0, 2) = -(cur.y - prev.y);
-    F(1, 2) = cur.x - prev.x;
-    Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
-    G.topLeftCorner<2, 2>() = prev.rotation();
+    const Eigen::Matrix3d F = OdometryErrorTransition(poses[k - 1], poses[k]);
+    const Eigen::Matrix3d G = OdometryNoiseInput(poses[k - 1]);
     // Cross terms with the earlier poses, then the new block.
     S.block(3 * k, 0, 3, 3 * k) = F * S.block(3 * (k - 1), 0, 3, 3 * k);
     S.block(0, 3 * k, 3 * k, 3) = S.block(3 * k, 0, 3, 3 * k).transpose();

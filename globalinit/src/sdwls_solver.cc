@@ -12,6 +12,7 @@
 #include "rangepose/globalinit/validation.h"
 #include "sdwls_kernel.h"
 #include "sdwls_template.inc"
+#include "squared_residual_covariance.h"
 
 namespace rangepose {
 namespace {
@@ -191,32 +192,19 @@ namespace {
 // are far from their frames' origins. W = R'^-1 (eq. 22).
 class ResidualModel {
  public:
-  // `squared_covariance`, when given, replaces R' of eq. (22) (second pass).
+  // `variances` are the range variances R_ii (for z'_i, eq. 21); `covariance`
+  // is R' (eq. 22) or R'_eff (second pass), in the same units.
   ResidualModel(const std::vector<RangeMeasurement>& measurements,
-                const Eigen::MatrixXd* range_covariance,
-                const Eigen::MatrixXd* squared_covariance = nullptr)
-      : measurements_(measurements) {
+                const Eigen::VectorXd& variances,
+                const internal::SquaredResidualCovariance& covariance)
+      : measurements_(measurements), covariance_(covariance) {
     const Eigen::Index n = static_cast<Eigen::Index>(measurements.size());
     z_sq_.resize(n);
-    weights_.resize(n);
     for (Eigen::Index i = 0; i < n; ++i) {
-      const RangeMeasurement& m = measurements[i];
-      const double variance = range_covariance != nullptr
-                                  ? (*range_covariance)(i, i)
-                                  : m.sigma * m.sigma;
-      z_sq_(i) = SquaredRangeMeasurement(m.range, variance);
-      weights_(i) = 1.0 / SquaredRangeVariance(m.range, variance);
+      z_sq_(i) = SquaredRangeMeasurement(measurements[i].range, variances(i));
     }
-    if (squared_covariance != nullptr) {
-      llt_.compute(*squared_covariance);
-      weights_ = squared_covariance->diagonal().cwiseInverse();
-      full_ = true;
-    } else if (range_covariance != nullptr) {
-      Eigen::VectorXd ranges(n);
-      for (Eigen::Index i = 0; i < n; ++i) ranges(i) = measurements[i].range;
-      llt_.compute(SquaredRangeCovariance(ranges, *range_covariance));
-      full_ = true;
-    }
+    weights_ = covariance.marginal_variances().cwiseInverse();
+    full_ = !covariance.is_diagonal();
   }
 
   // Cost (13), and its gradient and Hessian in (x, y, theta). Returns the
@@ -236,7 +224,7 @@ class ResidualModel {
         const RangeMeasurement& m = measurements_[i];
         e(i) = (p + C * m.v - m.u).squaredNorm() - z_sq_(i);
       }
-      We = llt_.solve(e);
+      We = covariance_.Solve(e);
       *cost = 0.5 * e.dot(We);
     } else {
       *cost = 0.0;
@@ -280,7 +268,10 @@ class ResidualModel {
       scale += magnitude * de.cwiseAbs();
     }
     hessian->block<1, 2>(2, 0) = hessian->block<2, 1>(0, 2).transpose();
-    if (full_) *hessian += D.transpose() * llt_.solve(D);
+    if (full_) {
+      const Eigen::MatrixXd whitened = covariance_.Whiten(D);
+      *hessian += whitened.transpose() * whitened;
+    }
     double relative = 0.0;
     for (int k = 0; k < 3; ++k) {
       relative = std::max(
@@ -333,8 +324,8 @@ class ResidualModel {
 
  private:
   const std::vector<RangeMeasurement>& measurements_;
+  const internal::SquaredResidualCovariance& covariance_;
   Eigen::VectorXd z_sq_, weights_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;
   bool full_ = false;
 };
 
@@ -416,11 +407,131 @@ Eigen::MatrixXd SecondPassSquaredCovariance(
   return 0.5 * (squared + squared.transpose());
 }
 
+// The second pass's odometry, in one of its two forms.
+struct SecondPassInput {
+  const OdometryPositionCovariance* dense = nullptr;
+  const OdometryChain* robot1 = nullptr;
+  const OdometryChain* robot2 = nullptr;
+  Pose2 at;  // the linearisation point (pass 1's answer)
+};
+
+Status ValidateSecondPass(const SecondPassInput& input,
+                          const std::vector<RangeMeasurement>& measurements) {
+  const size_t n = measurements.size();
+  if (!std::isfinite(input.at.x) || !std::isfinite(input.at.y) ||
+      !std::isfinite(input.at.theta)) {
+    return Status::InvalidArgument(
+        "the linearisation point of the second pass is not finite");
+  }
+  if (input.dense != nullptr) {
+    const Eigen::Index n2 = 2 * static_cast<Eigen::Index>(n);
+    for (const Eigen::MatrixXd* P :
+         {&input.dense->robot1, &input.dense->robot2}) {
+      if (P->rows() != n2 || P->cols() != n2 || !P->allFinite()) {
+        return Status::InvalidArgument(
+            "odometry position covariance must be a finite 2N x 2N matrix "
+            "(N = " +
+            std::to_string(n) + ")");
+      }
+    }
+    return Status::Ok();
+  }
+  const OdometryChain* chains[2] = {input.robot1, input.robot2};
+  for (int r = 0; r < 2; ++r) {
+    const std::string robot = "robot " + std::to_string(r + 1) + " ";
+    if (chains[r]->poses.size() != n) {
+      return Status::InvalidArgument(
+          robot + "odometry: need one pose per measurement (got " +
+          std::to_string(chains[r]->poses.size()) + " for " +
+          std::to_string(n) + " measurements)");
+    }
+    const Status s = ValidateOdometryChain(chains[r]->poses,
+                                           chains[r]->increment_covariances);
+    if (!s.ok()) return Status::InvalidArgument(robot + s.message());
+    for (size_t i = 0; i < n; ++i) {
+      const RangeMeasurement& m = measurements[i];
+      const Eigen::Vector2d& position = r == 0 ? m.u : m.v;
+      const double tol = 1e-9 * (1.0 + m.u.norm() + m.v.norm());
+      if ((chains[r]->poses[i].translation() - position).norm() > tol) {
+        return Status::InvalidArgument(
+            "measurements[" + std::to_string(i) + "]: " + robot +
+            "odometry pose's position must equal " + (r == 0 ? "u" : "v"));
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+// The covariance of the squared-distance residuals in normalised units
+// (`length` is the normalisation's length scale): R' (eq. 22) for pass 1,
+// R'_eff for the second pass.
+Status ResidualCovariance(const std::vector<RangeMeasurement>& measurements,
+                          const Eigen::MatrixXd* range_covariance,
+                          const SecondPassInput* second_pass, double length,
+                          internal::SquaredResidualCovariance* out) {
+  using internal::SquaredResidualCovariance;
+  const Eigen::Index n = static_cast<Eigen::Index>(measurements.size());
+  const double length4 = std::pow(length, 4);
+  Eigen::VectorXd ranges(n), variances(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    ranges(i) = measurements[i].range;
+    const double var = range_covariance != nullptr
+                           ? (*range_covariance)(i, i)
+                           : measurements[i].sigma * measurements[i].sigma;
+    variances(i) = SquaredRangeVariance(ranges(i), var);
+  }
+  if (second_pass != nullptr && second_pass->dense == nullptr &&
+      range_covariance == nullptr) {
+    // O(N) along the chains.
+    *out = SquaredResidualCovariance::Chain(
+        variances, *second_pass->robot1, *second_pass->robot2, second_pass->at);
+  } else if (second_pass != nullptr) {
+    OdometryPositionCovariance dense;
+    const OdometryPositionCovariance* positions = second_pass->dense;
+    if (positions == nullptr) {
+      // Correlated ranges make S dense anyway.
+      if (!PropagateOdometryCovariance(
+               second_pass->robot1->poses,
+               second_pass->robot1->increment_covariances, nullptr,
+               &dense.robot1)
+               .ok() ||
+          !PropagateOdometryCovariance(
+               second_pass->robot2->poses,
+               second_pass->robot2->increment_covariances, nullptr,
+               &dense.robot2)
+               .ok()) {
+        return Status::InvalidArgument("invalid odometry chain");
+      }
+      positions = &dense;
+    }
+    const Status s = SquaredResidualCovariance::Dense(
+        SecondPassSquaredCovariance(measurements, range_covariance, *positions,
+                                    second_pass->at),
+        out);
+    if (!s.ok()) {
+      return Status::InvalidArgument(
+          "R'_eff of the second pass is not positive definite; check the "
+          "odometry covariances");
+    }
+  } else if (range_covariance != nullptr) {
+    const Status s = SquaredResidualCovariance::Dense(
+        SquaredRangeCovariance(ranges, *range_covariance), out);
+    if (!s.ok()) {
+      return Status::InvalidArgument(
+          "range_covariance gives a squared-range covariance R' (eq. 22) "
+          "that is not positive definite");
+    }
+  } else {
+    *out = SquaredResidualCovariance::Diagonal(variances);
+  }
+  out->Scale(1.0 / length4);
+  return Status::Ok();
+}
+
 SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                   const Eigen::MatrixXd* range_covariance,
                   const SdWlsOptions& options,
-                  const OdometryPositionCovariance* odometry = nullptr,
-                  const Pose2* linearization_point = nullptr) {
+                  const SecondPassInput* second_pass = nullptr) {
   SdWlsResult result;
   std::string error;
   if (!options.IsValid(&error)) {
@@ -434,22 +545,8 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
     result.status = ValidateRangeCovariance(
         *range_covariance, static_cast<int>(measurements.size()));
   }
-  if (result.status.ok() && odometry != nullptr) {
-    const Eigen::Index n2 = 2 * static_cast<Eigen::Index>(measurements.size());
-    for (const Eigen::MatrixXd* P : {&odometry->robot1, &odometry->robot2}) {
-      if (P->rows() != n2 || P->cols() != n2 || !P->allFinite()) {
-        result.status = Status::InvalidArgument(
-            "odometry position covariance must be a finite 2N x 2N matrix "
-            "(N = " +
-            std::to_string(measurements.size()) + ")");
-      }
-    }
-    const Pose2& at = *linearization_point;
-    if (!std::isfinite(at.x) || !std::isfinite(at.y) ||
-        !std::isfinite(at.theta)) {
-      result.status = Status::InvalidArgument(
-          "the linearisation point of the second pass is not finite");
-    }
+  if (result.status.ok() && second_pass != nullptr) {
+    result.status = ValidateSecondPass(*second_pass, measurements);
   }
   if (result.status.ok()) result.status = CheckRotationObservable(measurements);
   if (!result.status.ok()) return result;
@@ -459,39 +556,32 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   const std::vector<RangeMeasurement> normalized =
       normalization.Apply(measurements);
   const double length2 = normalization.length * normalization.length;
+  const Eigen::Index n = static_cast<Eigen::Index>(normalized.size());
+  Eigen::VectorXd variances(n);  // R_ii, normalised units
+  for (Eigen::Index i = 0; i < n; ++i) {
+    variances(i) = range_covariance != nullptr
+                       ? (*range_covariance)(i, i) / length2
+                       : normalized[i].sigma * normalized[i].sigma;
+  }
+  internal::SquaredResidualCovariance covariance;
+  result.status =
+      ResidualCovariance(measurements, range_covariance, second_pass,
+                         normalization.length, &covariance);
+  if (!result.status.ok()) return result;
   Matrix8d M;
-  Eigen::MatrixXd squared_covariance;  // second pass only, normalised units
-  if (odometry != nullptr) {
-    squared_covariance =
-        SecondPassSquaredCovariance(measurements, range_covariance, *odometry,
-                                    *linearization_point) /
-        (length2 * length2);
-    const Eigen::Index n = static_cast<Eigen::Index>(normalized.size());
+  if (covariance.is_diagonal()) {
+    M = SdWlsDataMatrix(normalized);
+  } else {
+    // M = A^T S^-1 A through the whitened rows [a_i; b_i] (eq. 13).
     Eigen::MatrixXd rows(n, 8);
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double variance = range_covariance != nullptr
-                                  ? (*range_covariance)(i, i) / length2
-                                  : normalized[i].sigma * normalized[i].sigma;
-      rows.row(i) = LiftedResidualRow(
-                        normalized[i].u, normalized[i].v,
-                        SquaredRangeMeasurement(normalized[i].range, variance))
+      rows.row(i) = LiftedResidualRow(normalized[i].u, normalized[i].v,
+                                      SquaredRangeMeasurement(
+                                          normalized[i].range, variances(i)))
                         .transpose();
     }
-    Eigen::LLT<Eigen::MatrixXd> llt(squared_covariance);
-    if (llt.info() != Eigen::Success) {
-      result.status = Status::InvalidArgument(
-          "R'_eff of the second pass is not positive definite; check the "
-          "odometry covariances");
-      return result;
-    }
-    const Eigen::MatrixXd whitened = llt.matrixL().solve(rows);
+    const Eigen::MatrixXd whitened = covariance.Whiten(rows);
     M = whitened.transpose() * whitened;
-  } else if (range_covariance != nullptr) {
-    result.status =
-        SdWlsDataMatrix(normalized, *range_covariance / length2, &M);
-    if (!result.status.ok()) return result;
-  } else {
-    M = SdWlsDataMatrix(normalized);
   }
 
   // Roots polished on M first (cheap), then on the residuals themselves:
@@ -505,15 +595,7 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
         "motion may be degenerate (e.g. the robots move in rigid formation)");
     return result;
   }
-  const Eigen::MatrixXd normalized_covariance =
-      range_covariance != nullptr
-          ? Eigen::MatrixXd(*range_covariance /
-                            (normalization.length * normalization.length))
-          : Eigen::MatrixXd();
-  const ResidualModel model(
-      normalized,
-      range_covariance != nullptr ? &normalized_covariance : nullptr,
-      odometry != nullptr ? &squared_covariance : nullptr);
+  const ResidualModel model(normalized, variances, covariance);
   for (SdWlsStationaryPoint& point : candidates) {
     model.Refine(options.max_polish_iterations, &point);
     if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
@@ -557,7 +639,22 @@ SdWlsResult SolveSdWlsSecondPass(
     const Eigen::MatrixXd* range_covariance,
     const OdometryPositionCovariance& odometry, const Pose2& first_pass,
     const SdWlsOptions& options) {
-  return Solve(measurements, range_covariance, options, &odometry, &first_pass);
+  SecondPassInput input;
+  input.dense = &odometry;
+  input.at = first_pass;
+  return Solve(measurements, range_covariance, options, &input);
+}
+
+SdWlsResult SolveSdWlsSecondPass(
+    const std::vector<RangeMeasurement>& measurements,
+    const Eigen::MatrixXd* range_covariance, const OdometryChain& robot1,
+    const OdometryChain& robot2, const Pose2& first_pass,
+    const SdWlsOptions& options) {
+  SecondPassInput input;
+  input.robot1 = &robot1;
+  input.robot2 = &robot2;
+  input.at = first_pass;
+  return Solve(measurements, range_covariance, options, &input);
 }
 
 }  // namespace rangepose

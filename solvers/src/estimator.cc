@@ -4,6 +4,9 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -34,6 +37,10 @@ double SecondsSince(Clock::time_point start) {
 // scale so the three directions are comparable).
 constexpr double kMinReciprocalCondition = 1e-10;
 
+// Above this many measurements with odometry, the covariance uses Ceres'
+// SPARSE_QR instead of a dense SVD of the Jacobian (6 columns each).
+constexpr size_t kMaxDenseCovariance = 20;
+
 Status ValidateOdometry(const EstimationProblem& problem) {
   const OdometryData& odo = problem.odometry;
   const size_t n = problem.measurements.size();
@@ -54,13 +61,12 @@ Status ValidateOdometry(const EstimationProblem& problem) {
           "]: the odometry poses' positions must equal u and v");
     }
   }
-  Eigen::MatrixXd unused;
-  Status status = PropagateOdometryCovariance(
-      odo.robot1_poses, odo.robot1_increment_covariances, nullptr, &unused);
+  Status status =
+      ValidateOdometryChain(odo.robot1_poses, odo.robot1_increment_covariances);
   if (!status.ok())
     return Status::InvalidArgument("robot 1 " + status.message());
-  status = PropagateOdometryCovariance(
-      odo.robot2_poses, odo.robot2_increment_covariances, nullptr, &unused);
+  status =
+      ValidateOdometryChain(odo.robot2_poses, odo.robot2_increment_covariances);
   if (!status.ok())
     return Status::InvalidArgument("robot 2 " + status.message());
   return Status::Ok();
@@ -135,22 +141,15 @@ Status Initialize(const EstimationProblem& problem,
 void SecondPass(const EstimationProblem& problem,
                 const EstimatorOptions& options, EstimateResult* result) {
   const auto start = Clock::now();
-  OdometryPositionCovariance positions;
   const OdometryData& odo = problem.odometry;
-  if (!PropagateOdometryCovariance(odo.robot1_poses,
-                                   odo.robot1_increment_covariances, nullptr,
-                                   &positions.robot1)
-           .ok() ||
-      !PropagateOdometryCovariance(odo.robot2_poses,
-                                   odo.robot2_increment_covariances, nullptr,
-                                   &positions.robot2)
-           .ok()) {
-    return;  // validated before; cannot happen
-  }
+  const OdometryChain robot1{odo.robot1_poses,
+                             odo.robot1_increment_covariances};
+  const OdometryChain robot2{odo.robot2_poses,
+                             odo.robot2_increment_covariances};
   const SdWlsResult r = SolveSdWlsSecondPass(
       problem.measurements,
       problem.has_range_covariance ? &problem.range_covariance : nullptr,
-      positions, result->pose, options.sdwls);
+      robot1, robot2, result->pose, options.sdwls);
   if (!r.status.ok()) return;  // keep pass 1's answer
   result->stages.push_back(
       SdWlsStage("sdwls_relinearized", r, SecondsSince(start)));
@@ -272,46 +271,80 @@ Status BuildProblem(const EstimationProblem& input,
   return Status::Ok();
 }
 
-// Marginal information of the relative pose from the problem's Jacobian
-// (dense; used for the observability diagnosis).
+// Marginal information of the relative pose from the problem's Jacobian:
+// I_rr - I_rp I_pp^-1 I_pr over the sparse J^T J (the robot pose blocks form
+// chains, so this is O(N)); the basis of the observability diagnosis.
 bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
                          Eigen::Matrix3d* information) {
   std::vector<double*> parameters = {const_cast<double*>(blocks.relative)};
-  for (const auto& b : blocks.robot1) {
-    if (!problem->IsParameterBlockConstant(b.data())) {
-      parameters.push_back(const_cast<double*>(b.data()));
+  for (const auto* robot : {&blocks.robot1, &blocks.robot2}) {
+    for (const auto& b : *robot) {
+      if (!problem->IsParameterBlockConstant(b.data())) {
+        parameters.push_back(const_cast<double*>(b.data()));
+      }
     }
   }
-  for (const auto& b : blocks.robot2) {
-    if (!problem->IsParameterBlockConstant(b.data())) {
-      parameters.push_back(const_cast<double*>(b.data()));
-    }
-  }
-  const int num_parameters = 3 * static_cast<int>(parameters.size());
-  if (num_parameters > 3000) return false;  // too large for a dense check
   ceres::Problem::EvaluateOptions evaluate;
   evaluate.parameter_blocks = parameters;
   ceres::CRSMatrix crs;
   if (!problem->Evaluate(evaluate, nullptr, nullptr, nullptr, &crs)) {
     return false;
   }
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(crs.values.size());
   for (int r = 0; r < crs.num_rows; ++r) {
     for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) {
-      J(r, crs.cols[k]) = crs.values[k];
+      entries.emplace_back(r, crs.cols[k], crs.values[k]);
     }
   }
-  const Eigen::MatrixXd I = J.transpose() * J;
-  const int rest = num_parameters - 3;
-  Eigen::Matrix3d marginal = I.topLeftCorner<3, 3>();
+  Eigen::SparseMatrix<double> J(crs.num_rows, crs.num_cols);
+  J.setFromTriplets(entries.begin(), entries.end());
+  const Eigen::SparseMatrix<double> I = J.transpose() * J;
+  const Eigen::Index rest = crs.num_cols - 3;
+  Eigen::Matrix3d marginal = Eigen::MatrixXd(I.block(0, 0, 3, 3));
   if (rest > 0) {
-    const Eigen::MatrixXd Irr = I.bottomRightCorner(rest, rest);
-    const Eigen::MatrixXd IrT = I.bottomLeftCorner(rest, 3);
-    marginal -= IrT.transpose() * Irr.ldlt().solve(IrT);
+    const Eigen::SparseMatrix<double> Ipp = I.block(3, 3, rest, rest);
+    const Eigen::MatrixXd Ipr = Eigen::MatrixXd(I.block(3, 0, rest, 3));
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(Ipp);
+    if (ldlt.info() != Eigen::Success) return false;
+    marginal -= Ipr.transpose() * ldlt.solve(Ipr);
   }
   *information = 0.5 * (marginal + marginal.transpose());
   return information->allFinite();
 }
+
+// Stops Ceres once the relative pose block has stopped moving: with long
+// odometry chains the far pose blocks converge slowly (Gauss-Newton is
+// linear where ranges constrain them only tangentially), long after the
+// relative pose has settled.
+class RelativePoseConvergence : public ceres::IterationCallback {
+ public:
+  RelativePoseConvergence(const double* relative, double length,
+                          double tolerance)
+      : relative_(relative), length_(length), tolerance_(tolerance) {
+    std::copy(relative, relative + 3, previous_);
+  }
+  ceres::CallbackReturnType operator()(
+      const ceres::IterationSummary& summary) override {
+    if (!summary.step_is_successful) return ceres::SOLVER_CONTINUE;
+    const double change =
+        std::hypot(relative_[0] - previous_[0], relative_[1] - previous_[1]) /
+            length_ +
+        std::abs(WrapAngle(relative_[2] - previous_[2]));
+    std::copy(relative_, relative_ + 3, previous_);
+    if (summary.iteration == 0) return ceres::SOLVER_CONTINUE;
+    // Two small steps in a row, so one lucky step does not stop it.
+    settled_ = change < tolerance_ ? settled_ + 1 : 0;
+    return settled_ >= 2 ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
+                         : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const double* relative_;
+  double previous_[3];
+  double length_, tolerance_;
+  int settled_ = 0;
+};
 
 // Local minima of the SD-WLS stage to start the refinement from: the WLS
 // cost (5) can order nearby minima differently from (13).
@@ -351,6 +384,13 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
         input.measurements.size() > 50) {
       solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     }
+    RelativePoseConvergence convergence(candidate_blocks->relative,
+                                        LengthScale(input.measurements),
+                                        options.relative_pose_tolerance);
+    if (input.has_odometry && options.relative_pose_tolerance > 0.0) {
+      solver_options.update_state_every_iteration = true;
+      solver_options.callbacks.push_back(&convergence);
+    }
     ceres::Solver::Summary candidate_summary;
     ceres::Solve(solver_options, candidate_problem.get(), &candidate_summary);
     if (!candidate_summary.IsSolutionUsable()) continue;
@@ -377,29 +417,18 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
   stage.pose = result->pose;
   stage.cost = result->cost;
 
-  // Observability: the marginal information of the relative pose.
+  // Covariance from Ceres; the observability check uses its inverse, the
+  // marginal information of the relative pose. When there is no covariance
+  // (switched off, or Ceres finds the Jacobian rank deficient) the marginal
+  // information is formed from the sparse Jacobian instead.
   const double length = LengthScale(input.measurements);
   Eigen::Matrix3d information;
-  bool have_information =
-      MarginalInformation(problem.get(), *blocks, &information);
-  if (have_information) {
-    const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * information * D,
-                                                       Eigen::EigenvaluesOnly);
-    result->information_eigenvalues = eig.eigenvalues();
-    const double top = std::max(eig.eigenvalues()(2), 1e-300);
-    if (!(eig.eigenvalues()(0) > kMinReciprocalCondition * top)) {
-      result->status = Status::Unobservable(
-          "the pose is not fully observable: the information matrix leaves " +
-          LostDirection(information, length) +
-          " undetermined; the robots must move more (both of them, not in "
-          "rigid formation) between measurements");
-    }
-  }
-  if (result->status.ok() && options.compute_covariance) {
+  bool have_information = false;
+  bool covariance_failed = false;
+  if (options.compute_covariance) {
     ceres::Covariance::Options covariance_options;
     covariance_options.algorithm_type =
-        input.has_odometry && input.measurements.size() > 200
+        input.has_odometry && input.measurements.size() > kMaxDenseCovariance
             ? ceres::SPARSE_QR
             : ceres::DENSE_SVD;
     ceres::Covariance covariance(covariance_options);
@@ -411,15 +440,46 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
                                                   blocks->relative, c);
       result->covariance =
           Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c);
-      result->has_covariance = true;
+      result->covariance =
+          0.5 * (result->covariance + result->covariance.transpose());
+      Eigen::LDLT<Eigen::Matrix3d> ldlt(result->covariance);
+      if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+        information = ldlt.solve(Eigen::Matrix3d::Identity());
+        information = 0.5 * (information + information.transpose());
+        have_information = information.allFinite();
+      }
+      result->has_covariance = have_information;
+      covariance_failed = !have_information;
     } else {
-      std::string direction = "some direction";
-      if (have_information) direction = LostDirection(information, length);
-      result->status = Status::Unobservable(
-          "the covariance of the relative pose cannot be computed: the "
-          "information matrix is rank deficient (" +
-          direction + " is undetermined)");
+      covariance_failed = true;
     }
+  }
+  if (!have_information) {
+    have_information =
+        MarginalInformation(problem.get(), *blocks, &information);
+  }
+  bool observable = !covariance_failed;
+  if (have_information) {
+    const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * information * D,
+                                                       Eigen::EigenvaluesOnly);
+    result->information_eigenvalues = eig.eigenvalues();
+    const double top = std::max(eig.eigenvalues()(2), 1e-300);
+    if (!(eig.eigenvalues()(0) > kMinReciprocalCondition * top)) {
+      observable = false;
+    }
+  }
+  if (!observable) {
+    result->has_covariance = false;
+    result->covariance.setZero();
+    const std::string direction = have_information
+                                      ? LostDirection(information, length)
+                                      : std::string("some direction");
+    result->status = Status::Unobservable(
+        "the pose is not fully observable: the information matrix leaves " +
+        direction +
+        " undetermined; the robots must move more (both of them, not in "
+        "rigid formation) between measurements");
   }
   stage.seconds = SecondsSince(start);
   result->stages.push_back(stage);
@@ -437,6 +497,10 @@ ceres::Solver::Options EstimatorOptions::DefaultSolverOptions() {
   o.logging_type = ceres::SILENT;
   o.minimizer_progress_to_stdout = false;
   o.num_threads = 1;
+  // Start as Gauss-Newton: the initial pose is already near the optimum,
+  // and Ceres' default (1e4) damps the weak directions of long odometry
+  // chains for tens of iterations. Failed steps still shrink the region.
+  o.initial_trust_region_radius = 1e12;
   return o;
 }
 
@@ -453,6 +517,9 @@ bool EstimatorOptions::IsValid(std::string* error) const {
       (!std::isfinite(initial_pose.x) || !std::isfinite(initial_pose.y) ||
        !std::isfinite(initial_pose.theta))) {
     return fail("initial_pose is not finite");
+  }
+  if (!(relative_pose_tolerance >= 0.0)) {
+    return fail("relative_pose_tolerance must be >= 0");
   }
   if (loss != RobustLossType::kNone &&
       !(loss_scale > 0.0 && std::isfinite(loss_scale))) {

@@ -22,8 +22,31 @@ namespace rangepose {
 // a^-1 b: the pose of b in a's frame.
 Pose2 Between(const Pose2& a, const Pose2& b);
 
+// One robot's odometry at the N measurement times: its poses in its own
+// frame (the first one defines the frame and is exact) and the covariances
+// of the N - 1 increments between consecutive ones, in the earlier pose's
+// frame (order x, y, theta).
+struct OdometryChain {
+  std::vector<Pose2> poses;
+  std::vector<Eigen::Matrix3d> increment_covariances;
+};
+
+// Checks sizes (N - 1 covariances for N poses), finiteness, and that every
+// covariance is symmetric positive semi-definite. O(N).
+Status ValidateOdometryChain(
+    const std::vector<Pose2>& poses,
+    const std::vector<Eigen::Matrix3d>& increment_covariances);
+
+// The first-order error model of one step of the chain (see above):
+// e_k = F e_{k-1} + G n_k for the step from `previous` to `current`.
+Eigen::Matrix3d OdometryErrorTransition(const Pose2& previous,
+                                        const Pose2& current);
+Eigen::Matrix3d OdometryNoiseInput(const Pose2& previous);
+
 // Joint covariance of the poses (3N x 3N, blocks (x, y, theta) per pose) and
-// of the positions (2N x 2N, (x, y) per pose). `increment_covariances[k]` is
+// of the positions (2N x 2N, (x, y) per pose). Dense, O(N^2) memory: for long
+// chains use the OdometryChain form of SolveSdWlsSecondPass, which never
+// builds it. `increment_covariances[k]` is
 // the covariance of the increment from poses[k] to poses[k + 1] (N - 1 of
 // them). Fails on sizes that do not match, non-finite values, or
 // covariances that are not symmetric positive semi-definite.

@@ -94,7 +94,19 @@ struct OdometryPositionCovariance {
 // at the first pass's answer and the odometry uncertainty is folded into
 //   R'_eff = R' + G_u P_u G_u^T + G_v P_v G_v^T,
 // G_u = d e_sd / d u = -2 w_i^T, G_v = d e_sd / d v = 2 w_i^T C; SD-WLS is then
-// solved with the dense R'_eff. `range_covariance` may be null (sigmas used).
+// solved with R'_eff. `range_covariance` may be null (sigmas used).
+//
+// From each robot's odometry chain (the poses must be the measurements' u, v
+// with headings): O(N) time and memory with independent ranges; R'_eff is
+// never formed (a Kalman filter along the chains whitens the residuals).
+// With a full `range_covariance` R'_eff is dense, O(N^2) memory, O(N^3) time.
+SdWlsResult SolveSdWlsSecondPass(
+    const std::vector<RangeMeasurement>& measurements,
+    const Eigen::MatrixXd* range_covariance, const OdometryChain& robot1,
+    const OdometryChain& robot2, const Pose2& first_pass,
+    const SdWlsOptions& options = SdWlsOptions());
+
+// The same from the caller's own dense position covariances (O(N^3)).
 SdWlsResult SolveSdWlsSecondPass(
     const std::vector<RangeMeasurement>& measurements,
     const Eigen::MatrixXd* range_covariance,

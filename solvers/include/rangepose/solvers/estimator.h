@@ -81,11 +81,19 @@ struct EstimatorOptions {
   RobustLossType loss = RobustLossType::kNone;
   // Loss scale in units of the whitened residual (sigmas). Default 2.0.
   double loss_scale = 2.0;
+  // With odometry, the refinement stops once two successive steps move the
+  // relative pose by less than this (translation over the ranges' RMS, plus
+  // heading in radians), even if far odometry pose blocks still creep. 0
+  // leaves convergence to solver_options alone. Default 1e-6 (2 um at 2 m
+  // ranges, far below any range noise).
+  double relative_pose_tolerance = 1e-6;
   // Marginal covariance of the relative pose. Default true.
   bool compute_covariance = true;
-  // Passed to ceres::Solve; defaults: DENSE_QR (DENSE_SCHUR with odometry
-  // blocks is chosen automatically when this is left at DENSE_QR and the
-  // problem has robot pose blocks), 100 iterations, silent.
+  // Passed to ceres::Solve; defaults: DENSE_QR (left at DENSE_QR, it becomes
+  // SPARSE_NORMAL_CHOLESKY for problems with odometry and more than 50
+  // measurements), initial trust region radius 1e12 (Gauss-Newton steps
+  // first), function/gradient/parameter tolerances 1e-12, 100 iterations,
+  // one thread, silent.
   ceres::Solver::Options solver_options = DefaultSolverOptions();
 
   static ceres::Solver::Options DefaultSolverOptions();
