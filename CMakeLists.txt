@@ -89,6 +89,12 @@ if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS)
   find_package(gflags REQUIRED)
   add_subdirectory(cli)
 endif()
+# rangepose_simulation (examples/common): the two-robot simulator shared by
+# the examples, the tests and the benchmarks, built whenever any of them is.
+if(TARGET rangepose_solvers AND (RANGEPOSE_BUILD_EXAMPLES OR
+   RANGEPOSE_BUILD_TESTS OR RANGEPOSE_BUILD_BENCHMARKS))
+  add_subdirectory(examples/common)
+endif()
 if(RANGEPOSE_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()

@@ -1,0 +1,11 @@
+# rangepose_simulation (namespace rangepose::sim): the two-robot
+# wheel-odometry and range simulator shared by the examples, the tests and the
+# benchmarks. Not installed.
+#   target_link_libraries(my_target PRIVATE rangepose_simulation)
+#   #include "two_robot_simulation.h"
+add_library(rangepose_simulation STATIC two_robot_simulation.cc)
+add_library(rangepose::simulation ALIAS rangepose_simulation)
+target_include_directories(rangepose_simulation PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rangepose_simulation PUBLIC rangepose::solvers)
+target_compile_features(rangepose_simulation PUBLIC cxx_std_17)

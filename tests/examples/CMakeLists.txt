@@ -1,0 +1,28 @@
+# Tests of examples/: the two-robot simulator (two_robot_simulation_test) and
+# the example programs, each run with ctest (it must exit with status 0).
+if(TARGET rangepose_simulation)
+  rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/two_robot_simulation_test.cc
+    rangepose_simulation)
+endif()
+
+if(TARGET embed_in_slam_backend)
+  # The default run, and the whole-pipeline seed, with a truth check: the
+  # truth must be inside the 3-sigma bounds (fixed seeds, so deterministic).
+  add_test(NAME example_embed_in_slam_backend
+           COMMAND embed_in_slam_backend --check)
+  add_test(NAME example_embed_in_slam_backend_estimate
+           COMMAND embed_in_slam_backend --check --init=estimate --seed=2
+                   --num_measurements=30)
+  add_test(NAME example_embed_in_slam_backend_large
+           COMMAND embed_in_slam_backend --check --seed=3
+                   --num_measurements=1000)
+  add_test(NAME example_embed_in_slam_backend_help
+           COMMAND embed_in_slam_backend --help)
+  set_tests_properties(example_embed_in_slam_backend_help PROPERTIES
+    PASS_REGULAR_EXPRESSION "--num_measurements")
+  # A bad command line must fail.
+  add_test(NAME example_embed_in_slam_backend_bad_flag
+           COMMAND embed_in_slam_backend --num_measurements=2)
+  set_tests_properties(example_embed_in_slam_backend_bad_flag PROPERTIES
+    WILL_FAIL TRUE)
+endif()
