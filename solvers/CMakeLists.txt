@@ -1,5 +1,6 @@
 # solvers/: the estimation pipeline built on globalinit/ and cost_functions/.
-add_library(rangepose_solvers STATIC src/estimator.cc src/slam_factors.cc)
+add_library(rangepose_solvers STATIC src/estimator.cc src/chain_smoother.cc
+  src/slam_factors.cc)
 add_library(rangepose::solvers ALIAS rangepose_solvers)
 set_target_properties(rangepose_solvers PROPERTIES EXPORT_NAME solvers)
 target_include_directories(rangepose_solvers PUBLIC

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "chain_smoother.h"
 #include "loss.h"
 #include "rangepose/cost_functions/correlated_range_residual.h"
 #include "rangepose/cost_functions/odometry_residual.h"
@@ -180,11 +181,14 @@ struct Blocks {
   std::vector<std::array<double, 3>> robot1, robot2;
 };
 
+// The problem over the first `count` measurements (all of them without
+// odometry). With odometry, blocks->robot1 and robot2 hold `count` initial
+// poses (ExtendChains).
 Status BuildProblem(const EstimationProblem& input,
-                    const EstimatorOptions& options, Blocks* blocks,
+                    const EstimatorOptions& options, int count, Blocks* blocks,
                     ceres::Problem* problem) {
   const std::vector<RangeMeasurement>& ms = input.measurements;
-  const int n = static_cast<int>(ms.size());
+  const int n = count;
   auto* manifold = new Pose2Manifold;  // owned by the problem once set
   problem->AddParameterBlock(blocks->relative, 3, manifold);
   ceres::LossFunction* loss =
@@ -211,13 +215,7 @@ Status BuildProblem(const EstimationProblem& input,
   }
   // Odometry: one pose block per robot per measurement.
   const OdometryData& odo = input.odometry;
-  blocks->robot1.resize(n);
-  blocks->robot2.resize(n);
   for (int i = 0; i < n; ++i) {
-    blocks->robot1[i] = {odo.robot1_poses[i].x, odo.robot1_poses[i].y,
-                         odo.robot1_poses[i].theta};
-    blocks->robot2[i] = {odo.robot2_poses[i].x, odo.robot2_poses[i].y,
-                         odo.robot2_poses[i].theta};
     problem->AddParameterBlock(blocks->robot1[i].data(), 3, manifold);
     problem->AddParameterBlock(blocks->robot2[i].data(), 3, manifold);
   }
@@ -249,7 +247,7 @@ Status BuildProblem(const EstimationProblem& input,
     for (int i = 0; i < n; ++i) ranges(i) = ms[i].range;
     ceres::CostFunction* cost = nullptr;
     const Status s = CorrelatedRangeRobotPoseResidual::Create(
-        ranges, input.range_covariance, &cost);
+        ranges, input.range_covariance.topLeftCorner(n, n), &cost);
     if (!s.ok()) return s;
     std::vector<double*> parameters = {blocks->relative};
     for (int i = 0; i < n; ++i) parameters.push_back(blocks->robot1[i].data());
@@ -346,68 +344,156 @@ class RelativePoseConvergence : public ceres::IterationCallback {
   int settled_ = 0;
 };
 
+// First window of the refinement with odometry (see Refine).
+constexpr int kFirstWindow = 64;
+
+// Initial values of the pose blocks from the current size up to `count`:
+// the last one composed with the odometry increments (dead reckoning); the
+// first pose is the odometry's own (exact).
+void ExtendChains(const OdometryData& odometry, int count, Blocks* blocks) {
+  for (int robot = 0; robot < 2; ++robot) {
+    const std::vector<Pose2>& poses =
+        robot == 0 ? odometry.robot1_poses : odometry.robot2_poses;
+    std::vector<std::array<double, 3>>& b =
+        robot == 0 ? blocks->robot1 : blocks->robot2;
+    const int old = static_cast<int>(b.size());
+    b.resize(count);
+    for (int k = old; k < count; ++k) {
+      Pose2 pose = poses[0];
+      if (k > 0) {
+        pose = Pose2{b[k - 1][0], b[k - 1][1], b[k - 1][2]}.Compose(
+            Between(poses[k - 1], poses[k]));
+      }
+      b[k] = {pose.x, pose.y, pose.theta};
+    }
+  }
+}
+
+// One solved refinement problem; the problem points into the blocks.
+struct RefinementSolution {
+  std::unique_ptr<Blocks> blocks;
+  std::unique_ptr<ceres::Problem> problem;  // destroyed before the blocks
+  ceres::Solver::Summary summary;
+};
+
+Status SolveWindow(const EstimationProblem& input,
+                   const EstimatorOptions& options, int count,
+                   std::unique_ptr<Blocks> blocks, RefinementSolution* out) {
+  out->blocks = std::move(blocks);
+  out->problem = std::make_unique<ceres::Problem>();
+  const Status status = BuildProblem(input, options, count, out->blocks.get(),
+                                     out->problem.get());
+  if (!status.ok()) return status;
+  ceres::Solver::Options solver_options = options.solver_options;
+  if (input.has_odometry &&
+      solver_options.linear_solver_type == ceres::DENSE_QR && count > 50) {
+    solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  }
+  RelativePoseConvergence convergence(out->blocks->relative,
+                                      LengthScale(input.measurements),
+                                      options.relative_pose_tolerance);
+  if (input.has_odometry && options.relative_pose_tolerance > 0.0) {
+    solver_options.update_state_every_iteration = true;
+    solver_options.callbacks.push_back(&convergence);
+  }
+  ceres::Solve(solver_options, out->problem.get(), &out->summary);
+  return Status::Ok();
+}
+
 // Local minima of the SD-WLS stage to start the refinement from: the WLS
 // cost (5) can order nearby minima differently from (13).
-constexpr int kMaxRefinementStarts = 4;
+constexpr int kMaxRefinementStarts = 6;
 
 void Refine(const EstimationProblem& input, const EstimatorOptions& options,
             EstimateResult* result) {
   const auto start = Clock::now();
+  // Starts: the last stage's answer, then the local minima of every SD-WLS
+  // stage, latest stage first (the relinearised pass can prefer a wrong
+  // minimum when odometry has drifted; pass 1's are then still tried).
   std::vector<Pose2> starts = {result->pose};
-  const EstimateStage& last = result->stages.back();
-  for (const SdWlsStationaryPoint& sp : last.candidates) {
-    if (static_cast<int>(starts.size()) >= kMaxRefinementStarts) break;
-    if (!sp.is_minimum) continue;
-    const Pose2& p = sp.pose;
-    if (std::hypot(p.x - result->pose.x, p.y - result->pose.y) +
-            std::abs(WrapAngle(p.theta - result->pose.theta)) >
-        1e-9) {
-      starts.push_back(p);
+  for (auto stage = result->stages.rbegin(); stage != result->stages.rend();
+       ++stage) {
+    for (const SdWlsStationaryPoint& sp : stage->candidates) {
+      if (static_cast<int>(starts.size()) >= kMaxRefinementStarts) break;
+      if (!sp.is_minimum) continue;
+      const Pose2& p = sp.pose;
+      bool known = false;
+      for (const Pose2& q : starts) {
+        known = known || std::hypot(p.x - q.x, p.y - q.y) +
+                                 std::abs(WrapAngle(p.theta - q.theta)) <
+                             1e-9;
+      }
+      if (!known) starts.push_back(p);
     }
   }
 
-  std::unique_ptr<Blocks> blocks;
-  std::unique_ptr<ceres::Problem> problem;
-  ceres::Solver::Summary summary;
+  // With odometry the chains would start from dead reckoning, which over
+  // many measurements drifts far from the optimum (Gauss-Newton can then end
+  // in a wrong local minimum). So the starts are compared on the first
+  // kFirstWindow measurements (dead reckoning is close there); then the
+  // whole problem is solved from the best one, with the chains initialised
+  // by a Kalman smoother that holds the relative pose fixed.
+  const int n = static_cast<int>(input.measurements.size());
+  int count = input.has_odometry ? std::min(n, kFirstWindow) : n;
+  RefinementSolution best;
+  int iterations = 0;
   for (const Pose2& initial : starts) {
-    auto candidate_blocks = std::make_unique<Blocks>();
-    candidate_blocks->relative[0] = initial.x;
-    candidate_blocks->relative[1] = initial.y;
-    candidate_blocks->relative[2] = initial.theta;
-    auto candidate_problem = std::make_unique<ceres::Problem>();
-    result->status = BuildProblem(input, options, candidate_blocks.get(),
-                                  candidate_problem.get());
+    auto blocks = std::make_unique<Blocks>();
+    blocks->relative[0] = initial.x;
+    blocks->relative[1] = initial.y;
+    blocks->relative[2] = initial.theta;
+    if (input.has_odometry) ExtendChains(input.odometry, count, blocks.get());
+    RefinementSolution candidate;
+    result->status =
+        SolveWindow(input, options, count, std::move(blocks), &candidate);
     if (!result->status.ok()) return;
-    ceres::Solver::Options solver_options = options.solver_options;
-    if (input.has_odometry &&
-        solver_options.linear_solver_type == ceres::DENSE_QR &&
-        input.measurements.size() > 50) {
-      solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    }
-    RelativePoseConvergence convergence(candidate_blocks->relative,
-                                        LengthScale(input.measurements),
-                                        options.relative_pose_tolerance);
-    if (input.has_odometry && options.relative_pose_tolerance > 0.0) {
-      solver_options.update_state_every_iteration = true;
-      solver_options.callbacks.push_back(&convergence);
-    }
-    ceres::Solver::Summary candidate_summary;
-    ceres::Solve(solver_options, candidate_problem.get(), &candidate_summary);
-    if (!candidate_summary.IsSolutionUsable()) continue;
-    if (problem == nullptr ||
-        candidate_summary.final_cost < summary.final_cost) {
-      blocks = std::move(candidate_blocks);
-      problem = std::move(candidate_problem);
-      summary = candidate_summary;
+    iterations += static_cast<int>(candidate.summary.iterations.size());
+    if (!candidate.summary.IsSolutionUsable()) continue;
+    if (best.problem == nullptr ||
+        candidate.summary.final_cost < best.summary.final_cost) {
+      best = std::move(candidate);
     }
   }
-  if (problem == nullptr) {
+  if (best.problem != nullptr && count < n) {
+    std::vector<double> variances(n);
+    for (int i = 0; i < n; ++i) {
+      const RangeMeasurement& m = input.measurements[i];
+      variances[i] = input.has_range_covariance ? input.range_covariance(i, i)
+                                                : m.sigma * m.sigma;
+    }
+    auto blocks = std::make_unique<Blocks>();
+    std::copy(best.blocks->relative, best.blocks->relative + 3,
+              blocks->relative);
+    const Pose2 relative{blocks->relative[0], blocks->relative[1],
+                         blocks->relative[2]};
+    std::vector<Pose2> robot1, robot2;
+    internal::SmoothOdometryChains(input, variances, relative, &robot1,
+                                   &robot2);
+    for (int k = 0; k < n; ++k) {
+      blocks->robot1.push_back({robot1[k].x, robot1[k].y, robot1[k].theta});
+      blocks->robot2.push_back({robot2[k].x, robot2[k].y, robot2[k].theta});
+    }
+    RefinementSolution full;
+    result->status = SolveWindow(input, options, n, std::move(blocks), &full);
+    if (!result->status.ok()) return;
+    iterations += static_cast<int>(full.summary.iterations.size());
+    if (!full.summary.IsSolutionUsable()) {
+      best.summary.message = full.summary.message;
+      best.problem.reset();
+    } else {
+      best = std::move(full);
+    }
+  }
+  if (best.problem == nullptr) {
     result->status = Status::SolverFailure(
-        "Ceres refinement failed from every start: " + summary.message);
+        "Ceres refinement failed from every start: " + best.summary.message);
     return;
   }
+  const std::unique_ptr<Blocks>& blocks = best.blocks;
+  const std::unique_ptr<ceres::Problem>& problem = best.problem;
+  const ceres::Solver::Summary& summary = best.summary;
   result->termination = summary.termination_type;
-  result->iterations = static_cast<int>(summary.iterations.size());
+  result->iterations = iterations;
   result->ceres_brief_report = summary.BriefReport();
   result->pose = Pose2{blocks->relative[0], blocks->relative[1],
                        WrapAngle(blocks->relative[2])};

@@ -11,7 +11,12 @@
 //   (d) Ceres refinement of the maximum-likelihood cost (5): the relative
 //       pose block, plus one pose block per robot per measurement tied by
 //       odometry residuals when odometry is given (first poses held
-//       constant); otherwise the positions are constants;
+//       constant); otherwise the positions are constants. It starts from
+//       every local minimum of the SD-WLS stages (up to 6) and keeps the
+//       lowest cost; with odometry the starts are compared on the first 64
+//       measurements, and the whole problem is then solved from the best,
+//       with the pose blocks initialised by a Kalman smoother (dead
+//       reckoning drifts too far over long chains);
 //   (e) the 3 x 3 marginal covariance of (x, y, theta) from ceres::Covariance.
 // A rank-deficient information matrix gives StatusCode::kUnobservable with the
 // lost direction named, never a confident number.
@@ -84,9 +89,10 @@ struct EstimatorOptions {
   // With odometry, the refinement stops once two successive steps move the
   // relative pose by less than this (translation over the ranges' RMS, plus
   // heading in radians), even if far odometry pose blocks still creep. 0
-  // leaves convergence to solver_options alone. Default 1e-6 (2 um at 2 m
-  // ranges, far below any range noise).
-  double relative_pose_tolerance = 1e-6;
+  // leaves convergence to solver_options alone. Default 1e-5 (20 um per
+  // step at 2 m ranges; what is left is typically < 1% of a standard
+  // deviation).
+  double relative_pose_tolerance = 1e-5;
   // Marginal covariance of the relative pose. Default true.
   bool compute_covariance = true;
   // Passed to ceres::Solve; defaults: DENSE_QR (left at DENSE_QR, it becomes
