@@ -1,16 +1,22 @@
 # The rangepose command-line program and its JSON reader/writer.
 # rangepose_json_io is also the fuzzing target: it never throws or aborts.
+# It depends on globalinit/ only (no Ceres).
 add_library(rangepose_json_io STATIC json_io.cc)
 target_include_directories(rangepose_json_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 target_link_libraries(rangepose_json_io PUBLIC
   rangepose::globalinit nlohmann_json::nlohmann_json)
 
+# From the parsed input to rangepose::Estimate() (solvers/) and back.
+add_library(rangepose_cli_estimate STATIC estimate_io.cc)
+target_link_libraries(rangepose_cli_estimate PUBLIC
+  rangepose_json_io rangepose::solvers)
+
 # The executable is bin/rangepose; the target is rangepose_cli because
 # "rangepose" is the interface library of the whole project.
 add_executable(rangepose_cli rangepose_main.cc)
 set_target_properties(rangepose_cli PROPERTIES OUTPUT_NAME rangepose)
-target_link_libraries(rangepose_cli PRIVATE rangepose_json_io gflags)
+target_link_libraries(rangepose_cli PRIVATE rangepose_cli_estimate gflags)
 target_compile_definitions(rangepose_cli PRIVATE
   RANGEPOSE_VERSION="${PROJECT_VERSION}")
 

@@ -624,10 +624,20 @@ Stage LinearStage(const LinearFiveDistanceResult& result, double sdwls_cost) {
   return stage;
 }
 
-Status ResultJson(int num_measurements, const std::vector<Stage>& stages,
-                  std::string* json) {
+Status ReportJson(const Report& report, std::string* json) {
   if (json == nullptr) return Status::Internal("output string is null");
+  const std::vector<Stage>& stages = report.stages;
   if (stages.empty()) return Status::Internal("no stage to report");
+  if (!report.status.ok() &&
+      report.status.code() != StatusCode::kUnobservable) {
+    return Status::Internal(
+        std::string("a result with status \"") +
+        StatusCodeName(report.status.code()) +
+        "\" is written as a status document, not as a result");
+  }
+  if (report.has_covariance && !report.covariance.allFinite()) {
+    return Status::Internal("the covariance of the pose is not finite");
+  }
   try {
     ordered_json j_stages = ordered_json::array();
     for (const Stage& stage : stages) {
@@ -636,7 +646,7 @@ Status ResultJson(int num_measurements, const std::vector<Stage>& stages,
                                 "\" returned a non-finite pose or cost");
       }
       ordered_json s = ordered_json::object();
-      s["name"] = stage.name;
+      s["name"] = Sanitize(stage.name);
       s["pose"] = PoseJson(stage.pose);
       s["cost"] = stage.cost;
       for (const auto& extra : stage.extras) {
@@ -650,31 +660,54 @@ Status ResultJson(int num_measurements, const std::vector<Stage>& stages,
           s[extra.first] = value;
         }
       }
-      ordered_json candidates = ordered_json::array();
-      for (const Candidate& c : stage.candidates) {
-        if (!IsFinitePose(c.pose) || !std::isfinite(c.cost)) {
-          return Status::Internal("stage \"" + Sanitize(stage.name) +
-                                  "\" returned a non-finite candidate");
-        }
-        ordered_json jc = PoseJson(c.pose);
-        jc["cost"] = c.cost;
-        jc["is_minimum"] = c.is_minimum;
-        candidates.push_back(std::move(jc));
+      for (const auto& label : stage.labels) {
+        s[label.first] = Sanitize(label.second);
       }
-      s["candidates"] = std::move(candidates);
+      if (stage.has_candidates) {
+        ordered_json candidates = ordered_json::array();
+        for (const Candidate& c : stage.candidates) {
+          if (!IsFinitePose(c.pose) || !std::isfinite(c.cost)) {
+            return Status::Internal("stage \"" + Sanitize(stage.name) +
+                                    "\" returned a non-finite candidate");
+          }
+          ordered_json jc = PoseJson(c.pose);
+          jc["cost"] = c.cost;
+          jc["is_minimum"] = c.is_minimum;
+          candidates.push_back(std::move(jc));
+        }
+        s["candidates"] = std::move(candidates);
+      }
       j_stages.push_back(std::move(s));
     }
     ordered_json out = ordered_json::object();
-    out["status"] = "ok";
-    out["num_measurements"] = num_measurements;
+    out["status"] = StatusCodeName(report.status.code());
+    if (!report.status.ok()) out["message"] = Sanitize(report.status.message());
+    out["num_measurements"] = report.num_measurements;
     out["pose"] = PoseJson(stages.back().pose);
     out["cost"] = stages.back().cost;
+    if (report.has_covariance) {
+      ordered_json rows = ordered_json::array();
+      for (int r = 0; r < 3; ++r) {
+        ordered_json row = ordered_json::array();
+        for (int c = 0; c < 3; ++c) row.push_back(report.covariance(r, c));
+        rows.push_back(std::move(row));
+      }
+      out["covariance"] = std::move(rows);
+    }
     out["stages"] = std::move(j_stages);
     *json = Dump(out);
   } catch (const std::exception& e) {
     return Status::Internal(Sanitize(std::string("writing JSON: ") + e.what()));
   }
   return Status::Ok();
+}
+
+Status ResultJson(int num_measurements, const std::vector<Stage>& stages,
+                  std::string* json) {
+  Report report;
+  report.num_measurements = num_measurements;
+  report.stages = stages;
+  return ReportJson(report, json);
 }
 
 std::string StatusJson(const Status& status) {

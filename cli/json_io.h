@@ -24,9 +24,44 @@
 //   "measurements[2].range: expected a number, got string".
 // Messages are always valid UTF-8 and at most a few hundred bytes.
 //
-// Output: {"status": "ok", "num_measurements": N, "pose": {x, y, theta},
-//          "cost": .., "stages": [{"name", "pose", "cost", "candidates"}]}
-// or {"status": "error" | "unobservable" | ..., "message": "..."}.
+// How the CLI hands these to rangepose::Estimate (cli/estimate_io.h, the
+// default --refine=ceres): with no "odom1_cov" / "odom2_cov" anywhere, the
+// positions u, v (from "pose1" / "pose2" when given) are taken as exact and
+// the headings are not used; once any "odomK_cov" is given, the odometry of
+// both robots is used, so every measurement needs "pose1" and "pose2" and
+// every measurement after the first both "odom1_cov" and "odom2_cov",
+// positive definite. --refine=none uses the positions only.
+//
+// Output (strict JSON: no NaN or infinity is ever written as a number;
+// ReportJson fails instead):
+//   {"status": "ok",                    or "unobservable" (see below)
+//    "num_measurements": N,
+//    "pose": {"x", "y", "theta"},       the final answer: the last stage's
+//    "cost": ..,                        the last stage's cost
+//    "covariance": [[xx, xy, xt],       marginal covariance of (x, y, theta)
+//                   [yx, yy, yt],       (m^2, m rad, rad^2), row-major, when
+//                   [tx, ty, tt]],      it was computed (--refine=ceres
+//                                       without --no_covariance)
+//    "stages": [                        in pipeline order
+//      {"name": "sdwls" | "linear" | "sdwls_relinearized" | "refine",
+//       "pose": {...}, "cost": .. (see Stage::cost),
+//       "seconds": wall time of the stage,
+//       "candidates": [{"x", "y", "theta", "cost", "is_minimum"}],
+//                                       SD-WLS and linear stages only,
+//                                       lowest cost first
+//       "termination", "iterations":    "refine" only (Ceres' termination
+//                                       type, e.g. "CONVERGENCE")
+//       "num_complex_solutions":        "sdwls" with --refine=none
+//       "condition_number":             "linear"}]}
+// Stages: --refine=ceres gives "sdwls" (or "linear"), then
+// "sdwls_relinearized" when odometry is used (unless --no_second_pass), then
+// "refine"; --refine=none gives the first stage alone.
+// An "unobservable" result has "message" right after "status" and no
+// "covariance"; pose, cost and stages are what was found before the
+// observability check failed (exit status 3). Every other failure, and an
+// unobservable input found before any stage ran (e.g. all v equal), is
+//   {"status": "error" | "unobservable" | "solver_failure" |
+//              "internal_error", "message": "..."}   (StatusJson).
 #ifndef RANGEPOSE_CLI_JSON_IO_H_
 #define RANGEPOSE_CLI_JSON_IO_H_
 
@@ -83,14 +118,24 @@ struct Candidate {
   bool is_minimum = true;
 };
 
-// One stage of the pipeline ("sdwls", "linear", later "ceres").
+// One stage of the pipeline ("sdwls", "linear", "sdwls_relinearized",
+// "refine").
 struct Stage {
   std::string name;
   Pose2 pose;
-  double cost = 0.0;  // SD-WLS cost (13) at pose, or the stage's own cost.
+  // The stage's own cost: the SD-WLS cost (13) for "sdwls",
+  // "sdwls_relinearized" (with R'_eff) and "linear" (13 at its pose); for
+  // "refine" the Ceres cost 1/2 sum of squared whitened residuals of (5)
+  // (ranges, plus odometry increments when given; robustified with --loss).
+  double cost = 0.0;
+  // Whether "candidates" is written (SD-WLS and linear stages).
+  bool has_candidates = true;
   std::vector<Candidate> candidates;  // lowest cost first.
-  // Extra numbers written into the stage object, e.g. condition_number.
+  // Extra numbers written into the stage object, e.g. condition_number,
+  // seconds; whole numbers as integers, non-finite values as null.
   std::vector<std::pair<std::string, double>> extras;
+  // Extra strings written into the stage object, e.g. termination.
+  std::vector<std::pair<std::string, std::string>> labels;
 };
 
 // The "sdwls" stage from a successful SolveSdWls result: pose, cost and
@@ -101,9 +146,23 @@ Stage SdWlsStage(const SdWlsResult& result);
 // `sdwls_cost` the SD-WLS cost (13) at its pose; one candidate.
 Stage LinearStage(const LinearFiveDistanceResult& result, double sdwls_cost);
 
-// Writes the "ok" document: the last stage is the final answer. Fails with
-// kInternal (and leaves *json untouched) when there is no stage or a number
-// is not finite.
+// A result to write: an "ok" answer, or an "unobservable" one with what was
+// found before the observability check failed.
+struct Report {
+  Status status;  // Ok or kUnobservable.
+  int num_measurements = 0;
+  std::vector<Stage> stages;  // the last stage is the final answer.
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta).
+};
+
+// Writes the document described at the top. Fails with kInternal (and leaves
+// *json untouched) when there is no stage, a pose, cost, candidate or
+// covariance entry is not finite, or the status is neither ok nor
+// unobservable (write those with StatusJson).
+Status ReportJson(const Report& report, std::string* json);
+
+// ReportJson of an "ok" report without covariance.
 Status ResultJson(int num_measurements, const std::vector<Stage>& stages,
                   std::string* json);
 

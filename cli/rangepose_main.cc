@@ -3,17 +3,22 @@
 #include <gflags/gflags.h>
 
 #include <cerrno>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
 #include <vector>
 
+#include "estimate_io.h"
 #include "json_io.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/globalinit/validation.h"
+#include "rangepose/solvers/estimator.h"
 
 #ifndef RANGEPOSE_VERSION
 #define RANGEPOSE_VERSION "unknown"
@@ -24,8 +29,24 @@ DEFINE_string(output, "-", "Output JSON file, or - for standard output.");
 DEFINE_string(init, "sdwls",
               "sdwls (global SD-WLS, N >= 3) or linear (Zhou & Roumeliotis "
               "5-distance method, N >= 5).");
-DEFINE_string(refine, "none",
-              "Refinement: none, or ceres (not built yet: rejected).");
+DEFINE_string(refine, "ceres",
+              "ceres (the initializer, then with odometry the relinearised "
+              "SD-WLS pass, then Ceres refinement of the maximum-likelihood "
+              "cost (5) from the SD-WLS minima, with the marginal covariance "
+              "and an observability check) or none (the initializer's "
+              "answer alone: one stage, no covariance).");
+DEFINE_string(loss, "none",
+              "Robust loss on the whitened range residuals of the Ceres "
+              "refinement: none, huber or cauchy (needs --refine=ceres).");
+DEFINE_string(loss_scale, "2",
+              "Scale of --loss=huber|cauchy, in units of the whitened "
+              "residual (sigmas); finite and > 0.");
+DEFINE_bool(no_covariance, false,
+            "Do not compute the covariance of the pose (the observability "
+            "check still runs; needs --refine=ceres).");
+DEFINE_bool(no_second_pass, false,
+            "Skip the relinearised SD-WLS pass with odometry (stage "
+            "sdwls_relinearized; needs --refine=ceres).");
 
 namespace rangepose {
 namespace cli {
@@ -33,10 +54,11 @@ namespace {
 
 constexpr const char* kUsage =
     R"(estimates the pose of robot 2's frame in robot 1's frame
-from robot-to-robot distances (Trawny & Roumeliotis, ICRA 2010).
+from robot-to-robot distances and odometry (Trawny & Roumeliotis, ICRA 2010).
 
 Usage: rangepose --input=FILE|- [--output=FILE|-] [--init=sdwls|linear]
-                 [--refine=none|ceres]
+                 [--refine=ceres|none] [--loss=none|huber|cauchy]
+                 [--loss_scale=S] [--no_covariance] [--no_second_pass]
 
 Input (JSON, metres and radians):
   {"measurements": [
@@ -48,22 +70,38 @@ Input (JSON, metres and radians):
   or as well as u (they must agree), likewise "pose2" for v, and
   "odom1_cov" / "odom2_cov": 3 x 3 covariance (x, y, theta) of that robot's
   odometry increment since the previous measurement, in the previous pose's
-  frame (needs poseK on both; not allowed on the first measurement). They are
-  checked but only used by --refine=ceres. Unknown fields are errors.
+  frame (needs poseK on both; not allowed on the first measurement).
+  Odometry is used by --refine=ceres when any odomK_cov is given: then every
+  measurement needs pose1 and pose2 and every one after the first both
+  odom1_cov and odom2_cov (positive definite). With poses but no odomK_cov
+  the positions are taken as exact and the headings are unused.
+  Unknown fields are errors.
 
-Output (JSON):
+Output (JSON; never NaN or infinity):
   {"status": "ok", "num_measurements": N,
-   "pose": {"x", "y", "theta"}, "cost": SD-WLS cost (13),
-   "stages": [{"name": "sdwls", "pose", "cost",
+   "pose": {"x", "y", "theta"}, "cost": the last stage's cost,
+   "covariance": [[3 x 3]]  (x, y, theta; not with --refine=none or
+                             --no_covariance),
+   "stages": [{"name", "pose", "cost", "seconds",
                "candidates": [{"x", "y", "theta", "cost", "is_minimum"}]}]}
-  candidates: every real stationary point, lowest cost first.
-  On failure: {"status": "error" | "unobservable" | ..., "message": "..."},
-  with the message also on standard error.
+  Stages: "sdwls" (or "linear"), "sdwls_relinearized" (with odometry),
+  "refine" (no candidates; "termination", "iterations"); --refine=none
+  gives the first stage only ("sdwls" also has "num_complex_solutions",
+  "linear" "condition_number" with either). SD-WLS costs are
+  (13); the refine cost is 1/2 sum of squared whitened residuals of (5),
+  including the odometry residuals. candidates: every real stationary point,
+  lowest cost first.
+  Pose not determined: {"status": "unobservable", "message": "...", then the
+  pose, cost and stages that were found}, exit status 3.
+  Other failures: {"status": "error" | "solver_failure" | ...,
+  "message": "..."}. The message is also on standard error.
 
 Exit status: 0 ok, 2 bad input or usage, 3 pose not fully determined
 (unobservable), 1 solver or internal failure.)";
 
-const char* const kValueFlags[] = {"input", "output", "init", "refine"};
+const char* const kValueFlags[] = {"input",  "output", "init",
+                                   "refine", "loss",   "loss_scale"};
+const char* const kBoolFlags[] = {"no_covariance", "no_second_pass"};
 const char* const kHelpFlags[] = {"help", "helpshort", "helpfull", "h", "?"};
 
 template <std::size_t N>
@@ -111,10 +149,25 @@ CommandLine PreScan(int argc, char** argv) {
       }
       continue;
     }
+    if (IsOneOf(name, kBoolFlags)) {
+      // "--name" or "--name=true|false"; gflags always gets the "=" form.
+      std::string value = "true";
+      if (eq != std::string::npos) value = body.substr(eq + 1);
+      if (value == "1") value = "true";
+      if (value == "0") value = "false";
+      if (value != "true" && value != "false") {
+        fail("--" + name + "=" + value + ": give --" + name +
+             " alone, or =true or =false");
+        continue;
+      }
+      cl.normalized.push_back("--" + name + "=" + value);
+      continue;
+    }
     if (!IsOneOf(name, kValueFlags)) {
       fail("unknown flag \"" + arg +
-           "\" (flags: --input, --output, --init, "
-           "--refine, --help)");
+           "\" (flags: --input, --output, --init, --refine, --loss, "
+           "--loss_scale, --no_covariance, --no_second_pass, --help, "
+           "--version)");
       continue;
     }
     std::string value;
@@ -140,6 +193,13 @@ void PrintHelp() {
     if (gflags::GetCommandLineFlagInfo(name, &info)) {
       std::printf("  --%s=VALUE\n      %s Default: \"%s\".\n", name,
                   info.description.c_str(), info.default_value.c_str());
+    }
+  }
+  for (const char* name : kBoolFlags) {
+    gflags::CommandLineFlagInfo info;
+    if (gflags::GetCommandLineFlagInfo(name, &info)) {
+      std::printf("  --%s\n      %s Default: off.\n", name,
+                  info.description.c_str());
     }
   }
   std::printf("  --help\n      Print this message and exit 0.\n");
@@ -208,6 +268,137 @@ int Fail(const Status& status, const std::string& output) {
   return ExitCode(status);
 }
 
+// --init as the estimator's initializer.
+InitializerType Initializer() {
+  return FLAGS_init == "linear" ? InitializerType::kLinear
+                                : InitializerType::kSdWls;
+}
+
+bool IsDefault(const char* flag) {
+  gflags::CommandLineFlagInfo info;
+  return !gflags::GetCommandLineFlagInfo(flag, &info) || info.is_default;
+}
+
+// The flags that tune --refine=ceres.
+struct RefineOptions {
+  RobustLossType loss = RobustLossType::kNone;
+  double loss_scale = 2.0;
+  bool compute_covariance = true;
+  bool second_pass = true;
+};
+
+Status ParseRefineOptions(bool refine, RefineOptions* options) {
+  if (!refine) {
+    const char* flag = FLAGS_loss != "none"       ? "--loss"
+                       : !IsDefault("loss_scale") ? "--loss_scale"
+                       : FLAGS_no_covariance      ? "--no_covariance"
+                       : FLAGS_no_second_pass     ? "--no_second_pass"
+                                                  : nullptr;
+    if (flag != nullptr) {
+      return Status::InvalidArgument(std::string(flag) +
+                                     " needs --refine=ceres");
+    }
+    return Status::Ok();
+  }
+  if (FLAGS_loss == "none") {
+    options->loss = RobustLossType::kNone;
+  } else if (FLAGS_loss == "huber") {
+    options->loss = RobustLossType::kHuber;
+  } else if (FLAGS_loss == "cauchy") {
+    options->loss = RobustLossType::kCauchy;
+  } else {
+    return Status::InvalidArgument("--loss=" + FLAGS_loss +
+                                   ": must be none, huber or cauchy");
+  }
+  const std::string& scale = FLAGS_loss_scale;
+  char* end = nullptr;
+  errno = 0;
+  const double value = std::strtod(scale.c_str(), &end);
+  if (scale.empty() || end != scale.c_str() + scale.size() || errno != 0 ||
+      !std::isfinite(value) || !(value > 0.0)) {
+    return Status::InvalidArgument(
+        "--loss_scale=" + scale +
+        ": must be a finite number > 0 (in sigmas of the whitened residual)");
+  }
+  if (options->loss == RobustLossType::kNone && !IsDefault("loss_scale")) {
+    return Status::InvalidArgument(
+        "--loss_scale needs --loss=huber or --loss=cauchy");
+  }
+  options->loss_scale = value;
+  options->compute_covariance = !FLAGS_no_covariance;
+  options->second_pass = !FLAGS_no_second_pass;
+  return Status::Ok();
+}
+
+// --refine=none: the initializer alone, one stage.
+Status SolveInitializerOnly(const Problem& problem, Report* report) {
+  const std::vector<RangeMeasurement>& ms = problem.measurements;
+  Status status = CheckRotationObservable(ms);
+  if (!status.ok()) return status;
+  report->num_measurements = static_cast<int>(ms.size());
+  const auto start = std::chrono::steady_clock::now();
+  auto seconds = [start] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                         start)
+        .count();
+  };
+  if (FLAGS_init == "sdwls") {
+    const SdWlsResult result = problem.has_range_covariance
+                                   ? SolveSdWls(ms, problem.range_covariance)
+                                   : SolveSdWls(ms);
+    if (!result.status.ok()) return result.status;
+    report->stages.push_back(SdWlsStage(result));
+    report->stages.back().extras.emplace_back("seconds", seconds());
+    return Status::Ok();
+  }
+  const LinearFiveDistanceResult result = SolveLinearFiveDistance(ms);
+  if (!result.status.ok()) return result.status;
+  Matrix8d M;
+  if (problem.has_range_covariance) {
+    status = SdWlsDataMatrix(ms, problem.range_covariance, &M);
+    if (!status.ok()) return status;
+  } else {
+    M = SdWlsDataMatrix(ms);
+  }
+  report->stages.push_back(LinearStage(result, SdWlsCost(M, result.pose)));
+  report->stages.back().extras.emplace_back("seconds", seconds());
+  return Status::Ok();
+}
+
+// --refine=ceres: rangepose::Estimate. Returns the failure, or Ok with
+// *report holding an ok or unobservable result.
+Status SolveWithCeres(const Problem& problem, const RefineOptions& flags,
+                      Report* report) {
+  EstimationProblem estimation;
+  Status status = ToEstimationProblem(problem, &estimation);
+  if (!status.ok()) return status;
+  EstimatorOptions options;
+  options.initializer = Initializer();
+  options.second_pass = flags.second_pass;
+  options.refine = true;
+  options.loss = flags.loss;
+  options.loss_scale = flags.loss_scale;
+  options.compute_covariance = flags.compute_covariance;
+  const EstimateResult result = Estimate(estimation, options);
+  const bool partial = result.status.code() == StatusCode::kUnobservable &&
+                       !result.stages.empty();
+  if (!result.status.ok() && !partial) return result.status;
+  *report =
+      EstimateReport(result, static_cast<int>(problem.measurements.size()));
+  if (options.initializer == InitializerType::kLinear) {
+    // The estimator does not keep the linear method's conditioning; the
+    // method is deterministic, so this is the same solve.
+    const LinearFiveDistanceResult linear =
+        SolveLinearFiveDistance(problem.measurements);
+    for (Stage& stage : report->stages) {
+      if (stage.name == "linear" && linear.status.ok()) {
+        stage.extras.emplace_back("condition_number", linear.condition_number);
+      }
+    }
+  }
+  return Status::Ok();
+}
+
 int Run(int argc, char** argv) {
   gflags::SetUsageMessage(kUsage);
   gflags::SetVersionString(RANGEPOSE_VERSION);
@@ -244,57 +435,41 @@ int Run(int argc, char** argv) {
                                         ": must be sdwls or linear"),
                 output);
   }
-  if (FLAGS_refine == "ceres") {
-    return Fail(Status::InvalidArgument(
-                    "--refine=ceres: the Ceres backend is not built yet; use "
-                    "--refine=none"),
-                output);
-  }
-  if (FLAGS_refine != "none") {
+  if (FLAGS_refine != "ceres" && FLAGS_refine != "none") {
     return Fail(Status::InvalidArgument("--refine=" + FLAGS_refine +
-                                        ": must be none or ceres"),
+                                        ": must be ceres or none"),
                 output);
   }
+  const bool refine = FLAGS_refine == "ceres";
+  RefineOptions refine_options;
+  Status status = ParseRefineOptions(refine, &refine_options);
+  if (!status.ok()) return Fail(status, output);
 
   std::string text;
-  Status status = ReadInput(FLAGS_input, &text);
+  status = ReadInput(FLAGS_input, &text);
   if (!status.ok()) return Fail(status, output);
   Problem problem;
   status = ParseProblemJson(text, &problem);
   if (!status.ok()) return Fail(status, output);
-  const std::vector<RangeMeasurement>& ms = problem.measurements;
-  status = CheckRotationObservable(ms);
-  if (!status.ok()) return Fail(status, output);
 
-  std::vector<Stage> stages;
-  if (FLAGS_init == "sdwls") {
-    const SdWlsResult result = problem.has_range_covariance
-                                   ? SolveSdWls(ms, problem.range_covariance)
-                                   : SolveSdWls(ms);
-    if (!result.status.ok()) return Fail(result.status, output);
-    stages.push_back(SdWlsStage(result));
-  } else {
-    const LinearFiveDistanceResult result = SolveLinearFiveDistance(ms);
-    if (!result.status.ok()) return Fail(result.status, output);
-    Matrix8d M;
-    if (problem.has_range_covariance) {
-      status = SdWlsDataMatrix(ms, problem.range_covariance, &M);
-      if (!status.ok()) return Fail(status, output);
-    } else {
-      M = SdWlsDataMatrix(ms);
-    }
-    stages.push_back(LinearStage(result, SdWlsCost(M, result.pose)));
-  }
+  Report report;
+  status = refine ? SolveWithCeres(problem, refine_options, &report)
+                  : SolveInitializerOnly(problem, &report);
+  if (!status.ok()) return Fail(status, output);
 
   std::string json;
-  status = ResultJson(static_cast<int>(ms.size()), stages, &json);
+  status = ReportJson(report, &json);
   if (!status.ok()) return Fail(status, output);
+  if (!report.status.ok()) {
+    // Unobservable: the stages found so far are the output.
+    std::fprintf(stderr, "rangepose: %s\n", report.status.ToString().c_str());
+  }
   status = WriteOutput(output, json);
   if (!status.ok()) {
     std::fprintf(stderr, "rangepose: %s\n", status.ToString().c_str());
     return ExitCode(status);
   }
-  return 0;
+  return ExitCode(report.status);
 }
 
 }  // namespace

@@ -1,10 +1,16 @@
-# Tests of the JSON reader/writer (json_io_test) and of the built rangepose
+# Tests of the JSON reader/writer (json_io_test), of the bridge to
+# rangepose::Estimate (estimate_io_test) and of the built rangepose
 # executable (rangepose_cli_test, which runs it with std::system).
 set(_examples_dir ${PROJECT_SOURCE_DIR}/examples/data)
 
 rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/json_io_test.cc
   rangepose_json_io nlohmann_json::nlohmann_json)
 target_compile_definitions(json_io_test PRIVATE
+  RANGEPOSE_EXAMPLES_DIR="${_examples_dir}")
+
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/estimate_io_test.cc
+  rangepose_cli_estimate nlohmann_json::nlohmann_json)
+target_compile_definitions(estimate_io_test PRIVATE
   RANGEPOSE_EXAMPLES_DIR="${_examples_dir}")
 
 rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/rangepose_cli_test.cc

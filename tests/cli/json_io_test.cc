@@ -656,6 +656,194 @@ TEST(ResultJson, RejectsNonFiniteAndEmpty) {
   EXPECT_FALSE(ResultJson(3, {SdWlsStage(MakeSdWlsResult())}, nullptr).ok());
 }
 
+Stage RefineStage() {
+  Stage stage;
+  stage.name = "refine";
+  stage.pose = {1.27, -0.915, 2.0926};
+  stage.cost = 1.6049765473811340;
+  stage.has_candidates = false;
+  stage.extras.emplace_back("seconds", 0.0125);
+  stage.extras.emplace_back("iterations", 5);
+  stage.labels.emplace_back("termination", "CONVERGENCE");
+  return stage;
+}
+
+Eigen::Matrix3d SomeCovariance() {
+  Eigen::Matrix3d c;
+  c << 0.0021145111980810003, -0.0001975630682872916, -0.00023871256990725136,
+      -0.0001975630682872916, 0.0008025950639882664, 7.397255379821307e-05,
+      -0.00023871256990725136, 7.397255379821307e-05, 4.1275253418916637e-05;
+  return c;
+}
+
+TEST(ReportJson, WritesCovarianceAndRefineStage) {
+  Report report;
+  report.num_measurements = 8;
+  report.stages = {SdWlsStage(MakeSdWlsResult()), RefineStage()};
+  report.has_covariance = true;
+  report.covariance = SomeCovariance();
+  std::string text;
+  const Status status = ReportJson(report, &text);
+  ASSERT_TRUE(status.ok()) << status.ToString();
+  const json out = json::parse(text);
+  EXPECT_EQ(out["status"], "ok");
+  EXPECT_FALSE(out.contains("message"));
+  // The answer is the last stage.
+  EXPECT_EQ(out["pose"]["x"].get<double>(), 1.27);
+  EXPECT_EQ(out["cost"].get<double>(), 1.6049765473811340);
+  // 3 x 3, row-major, full precision.
+  const json& cov = out["covariance"];
+  ASSERT_TRUE(cov.is_array());
+  ASSERT_EQ(cov.size(), 3u);
+  for (int r = 0; r < 3; ++r) {
+    ASSERT_TRUE(cov[r].is_array());
+    ASSERT_EQ(cov[r].size(), 3u);
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(cov[r][c].get<double>(), report.covariance(r, c)) << r << c;
+    }
+  }
+  EXPECT_LT(text.find("\"cost\""), text.find("\"covariance\""));
+  EXPECT_LT(text.find("\"covariance\""), text.find("\"stages\""));
+  ASSERT_EQ(out["stages"].size(), 2u);
+  const json& refine = out["stages"][1];
+  EXPECT_EQ(refine["name"], "refine");
+  EXPECT_FALSE(refine.contains("candidates"));
+  EXPECT_EQ(refine["termination"], "CONVERGENCE");
+  EXPECT_EQ(refine["iterations"], 5);
+  EXPECT_TRUE(refine["iterations"].is_number_integer());
+  EXPECT_EQ(refine["seconds"].get<double>(), 0.0125);
+  EXPECT_TRUE(out["stages"][0].contains("candidates"));
+}
+
+TEST(ReportJson, NoCovarianceFieldWithoutOne) {
+  Report report;
+  report.num_measurements = 3;
+  report.stages = {RefineStage()};
+  report.covariance = SomeCovariance();  // ignored: has_covariance is false.
+  std::string text;
+  ASSERT_TRUE(ReportJson(report, &text).ok());
+  EXPECT_FALSE(json::parse(text).contains("covariance"));
+  // ResultJson is the same without covariance.
+  std::string text2;
+  ASSERT_TRUE(ResultJson(3, {RefineStage()}, &text2).ok());
+  EXPECT_EQ(text, text2);
+}
+
+TEST(ReportJson, RejectsNonFiniteCovariance) {
+  for (const double bad : {std::nan(""), HUGE_VAL, -HUGE_VAL}) {
+    for (int k = 0; k < 9; ++k) {
+      SCOPED_TRACE(std::to_string(bad) + " at " + std::to_string(k));
+      Report report;
+      report.num_measurements = 8;
+      report.stages = {RefineStage()};
+      report.has_covariance = true;
+      report.covariance = SomeCovariance();
+      report.covariance(k / 3, k % 3) = bad;
+      std::string text = "untouched";
+      const Status status = ReportJson(report, &text);
+      EXPECT_EQ(status.code(), StatusCode::kInternal);
+      EXPECT_NE(status.message().find("covariance"), std::string::npos);
+      EXPECT_EQ(text, "untouched");
+    }
+  }
+}
+
+TEST(ReportJson, RejectsNonFinitePosesAndCosts) {
+  for (int field = 0; field < 4; ++field) {
+    SCOPED_TRACE(field);
+    Report report;
+    report.num_measurements = 8;
+    report.stages = {SdWlsStage(MakeSdWlsResult()), RefineStage()};
+    Stage& refine = report.stages[1];
+    const double bad = field % 2 ? std::nan("") : -HUGE_VAL;
+    switch (field) {
+      case 0:
+        refine.pose.x = bad;
+        break;
+      case 1:
+        refine.pose.y = bad;
+        break;
+      case 2:
+        refine.pose.theta = bad;
+        break;
+      default:
+        refine.cost = bad;
+    }
+    std::string text = "untouched";
+    EXPECT_EQ(ReportJson(report, &text).code(), StatusCode::kInternal);
+    EXPECT_EQ(text, "untouched");
+  }
+  // A candidate of a stage is checked too.
+  Report report;
+  report.stages = {SdWlsStage(MakeSdWlsResult())};
+  report.stages[0].candidates[2].pose.y = std::nan("");
+  std::string text = "untouched";
+  EXPECT_EQ(ReportJson(report, &text).code(), StatusCode::kInternal);
+  EXPECT_EQ(text, "untouched");
+  // ... but not when candidates are not written.
+  report.stages[0].has_candidates = false;
+  EXPECT_TRUE(ReportJson(report, &text).ok());
+  EXPECT_EQ(text.find("NaN"), std::string::npos);
+  EXPECT_FALSE(json::parse(text)["stages"][0].contains("candidates"));
+}
+
+TEST(ReportJson, NonFiniteExtrasAreNullAndTheOutputIsStrictJson) {
+  Report report;
+  report.stages = {RefineStage()};
+  report.stages[0].extras.emplace_back("huge", HUGE_VAL);
+  report.stages[0].extras.emplace_back("nan", std::nan(""));
+  std::string text;
+  ASSERT_TRUE(ReportJson(report, &text).ok());
+  // "nan" only as the key.
+  ASSERT_NE(text.find("\"nan\""), std::string::npos);
+  EXPECT_EQ(text.find("nan"), text.find("\"nan\"") + 1);
+  EXPECT_EQ(text.find("nan", text.find("nan") + 1), std::string::npos);
+  EXPECT_EQ(text.find("inf"), std::string::npos);
+  EXPECT_EQ(text.find("NaN"), std::string::npos);
+  const json out = json::parse(text);  // strict parser.
+  EXPECT_TRUE(out["stages"][0]["huge"].is_null());
+  EXPECT_TRUE(out["stages"][0]["nan"].is_null());
+}
+
+TEST(ReportJson, WritesUnobservableWithStagesAndMessage) {
+  Report report;
+  report.status = Status::Unobservable("the translation is undetermined");
+  report.num_measurements = 6;
+  report.stages = {SdWlsStage(MakeSdWlsResult()), RefineStage()};
+  std::string text;
+  ASSERT_TRUE(ReportJson(report, &text).ok());
+  const json out = json::parse(text);
+  EXPECT_EQ(out["status"], "unobservable");
+  EXPECT_EQ(out["message"], "the translation is undetermined");
+  EXPECT_EQ(out["num_measurements"], 6);
+  EXPECT_EQ(out["pose"]["x"].get<double>(), 1.27);
+  EXPECT_FALSE(out.contains("covariance"));
+  EXPECT_EQ(out["stages"].size(), 2u);
+  EXPECT_EQ(out["stages"][0]["candidates"].size(), 3u);
+  EXPECT_LT(text.find("\"status\""), text.find("\"message\""));
+  EXPECT_LT(text.find("\"message\""), text.find("\"pose\""));
+  // Messages are repaired to valid UTF-8.
+  report.status = Status::Unobservable("bad \xff byte");
+  ASSERT_TRUE(ReportJson(report, &text).ok());
+  EXPECT_TRUE(IsValidUtf8(json::parse(text)["message"].get<std::string>()));
+}
+
+TEST(ReportJson, RejectsOtherStatusesAndEmptyStages) {
+  Report report;
+  report.stages = {RefineStage()};
+  std::string text = "untouched";
+  for (const Status& s : {Status::InvalidArgument("x"),
+                          Status::SolverFailure("x"), Status::Internal("x")}) {
+    report.status = s;
+    EXPECT_EQ(ReportJson(report, &text).code(), StatusCode::kInternal);
+  }
+  report.status = Status::Unobservable("x");
+  report.stages.clear();
+  EXPECT_EQ(ReportJson(report, &text).code(), StatusCode::kInternal);
+  EXPECT_EQ(text, "untouched");
+  EXPECT_FALSE(ReportJson(report, nullptr).ok());
+}
+
 TEST(StatusJson, WritesStatusAndMessage) {
   json out = json::parse(StatusJson(Status::InvalidArgument("bad \"x\"")));
   EXPECT_EQ(out["status"], "error");
