@@ -344,6 +344,62 @@ class RelativePoseConvergence : public ceres::IterationCallback {
   int settled_ = 0;
 };
 
+// Without odometry: Gauss-Newton on (5) with the positions fixed, from
+// `pose`, in plain Eigen (a few microseconds per start, against a Ceres
+// solve's set-up). Used only to rank the starts; the answer still comes
+// from Ceres. `whitening` is L^-1 for R = L L^T (correlated ranges) or empty.
+double PolishWls(const std::vector<RangeMeasurement>& ms,
+                 const Eigen::MatrixXd& whitening, Pose2* pose) {
+  const Eigen::Index n = static_cast<Eigen::Index>(ms.size());
+  auto evaluate = [&](const Pose2& x, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
+    r->resize(n);
+    J->resize(n, 3);
+    const Eigen::Matrix2d C = x.rotation();
+    Eigen::Matrix2d JC;
+    JC << -C(1, 0), -C(1, 1), C(0, 0), C(0, 1);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector2d w = x.translation() + C * ms[i].v - ms[i].u;
+      const double d = std::max(w.norm(), 1e-12);
+      const double scale = whitening.size() > 0 ? 1.0 : 1.0 / ms[i].sigma;
+      (*r)(i) = scale * (d - ms[i].range);
+      J->row(i) << scale * w.transpose() / d, scale * w.dot(JC * ms[i].v) / d;
+    }
+    if (whitening.size() > 0) {
+      *r = whitening * *r;
+      *J = whitening * *J;
+    }
+    return 0.5 * r->squaredNorm();
+  };
+  Eigen::VectorXd r;
+  Eigen::MatrixXd J;
+  double cost = evaluate(*pose, &r, &J);
+  for (int it = 0; it < 30; ++it) {
+    const Eigen::Vector3d step =
+        (J.transpose() * J).ldlt().solve(-J.transpose() * r);
+    if (!step.allFinite()) break;
+    bool improved = false;
+    for (double fraction = 1.0; fraction > 1e-3 && !improved; fraction *= 0.5) {
+      const Pose2 next{pose->x + fraction * step(0),
+                       pose->y + fraction * step(1),
+                       WrapAngle(pose->theta + fraction * step(2))};
+      Eigen::VectorXd next_r;
+      Eigen::MatrixXd next_J;
+      const double next_cost = evaluate(next, &next_r, &next_J);
+      if (next_cost < cost) {
+        improved = true;
+        const double decrease = cost - next_cost;
+        *pose = next;
+        cost = next_cost;
+        r.swap(next_r);
+        J.swap(next_J);
+        if (decrease <= 1e-14 * (1.0 + cost)) return cost;
+      }
+    }
+    if (!improved) break;
+  }
+  return cost;
+}
+
 // First window of the refinement with odometry (see Refine).
 constexpr int kFirstWindow = 64;
 
@@ -424,6 +480,33 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
                              1e-9;
       }
       if (!known) starts.push_back(p);
+    }
+  }
+
+  // Without odometry and robust loss, the starts are ranked by a cheap
+  // polish on (5), and Ceres refines the best ones (ties within 1e-6).
+  if (!input.has_odometry && options.loss == RobustLossType::kNone &&
+      starts.size() > 1) {
+    Eigen::MatrixXd whitening;
+    if (input.has_range_covariance) {
+      const Eigen::Index m = input.range_covariance.rows();
+      whitening = input.range_covariance.llt().matrixL().solve(
+          Eigen::MatrixXd::Identity(m, m));
+    }
+    std::vector<std::pair<double, Pose2>> ranked;
+    for (Pose2 p : starts) {
+      const double cost = PolishWls(input.measurements, whitening, &p);
+      if (std::isfinite(cost)) ranked.emplace_back(cost, p);
+    }
+    std::sort(ranked.begin(), ranked.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    if (!ranked.empty()) {
+      starts.clear();
+      for (const auto& [cost, pose] : ranked) {
+        if (cost <= ranked.front().first * (1.0 + 1e-6) + 1e-12) {
+          starts.push_back(pose);
+        }
+      }
     }
   }
 
