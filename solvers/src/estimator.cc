@@ -725,6 +725,31 @@ EstimateResult Estimate(const EstimationProblem& problem,
     result.status = CheckRotationObservable(problem.measurements);
   }
   if (!result.status.ok()) return result;
+  if (problem.has_range_covariance && options.loss != RobustLossType::kNone) {
+    // A robust loss acts on single ranges. A diagonal covariance is the
+    // same as sigmas; correlated ranges are whitened together, and a loss on
+    // their joint residual would not down-weight any one range.
+    const Eigen::MatrixXd& R = problem.range_covariance;
+    const bool diagonal = (R - Eigen::MatrixXd(R.diagonal().asDiagonal()))
+                              .cwiseAbs()
+                              .maxCoeff() == 0.0;
+    if (!diagonal) {
+      result.status = Status::InvalidArgument(
+          "a robust loss needs independent ranges: range_covariance has "
+          "off-diagonal entries (correlated ranges are whitened together, so "
+          "a loss could not down-weight one range); use the sigmas, or no "
+          "loss");
+      return result;
+    }
+    EstimationProblem independent = problem;
+    independent.has_range_covariance = false;
+    independent.range_covariance.resize(0, 0);
+    for (size_t i = 0; i < independent.measurements.size(); ++i) {
+      independent.measurements[i].sigma = std::sqrt(
+          R(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)));
+    }
+    return Estimate(independent, options);
+  }
 
   result.status = Initialize(problem, options, &result);
   if (!result.status.ok()) return result;

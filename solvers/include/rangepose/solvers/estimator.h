@@ -82,7 +82,9 @@ struct EstimatorOptions {
   bool second_pass = true;
   // Ceres refinement of (5) (with odometry residuals). Default true.
   bool refine = true;
-  // Robust loss on the whitened range residuals. Default kNone.
+  // Robust loss on the whitened range residuals, per range. Needs
+  // independent ranges: with a range_covariance that has off-diagonal
+  // entries Estimate returns kInvalidArgument. Default kNone.
   RobustLossType loss = RobustLossType::kNone;
   // Loss scale in units of the whitened residual (sigmas). Default 2.0.
   double loss_scale = 2.0;
