@@ -15,3 +15,4 @@ if(TARGET rangepose_simulation)
   target_link_libraries(embed_in_slam_backend PRIVATE
     rangepose_simulation rangepose::solvers gflags)
 endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/monte_carlo.cmake)

@@ -26,3 +26,4 @@ if(TARGET embed_in_slam_backend)
   set_tests_properties(example_embed_in_slam_backend_bad_flag PROPERTIES
     WILL_FAIL TRUE)
 endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/monte_carlo.cmake)
