@@ -13,6 +13,6 @@ if(TARGET rangepose_simulation)
   # and range factors, and the relative pose's marginal covariance.
   add_executable(embed_in_slam_backend embed_in_slam_backend.cc)
   target_link_libraries(embed_in_slam_backend PRIVATE
-    rangepose_simulation rangepose::solvers gflags)
+    rangepose_simulation rangepose_example_flags rangepose::solvers gflags)
 endif()
 include(${CMAKE_CURRENT_SOURCE_DIR}/monte_carlo.cmake)

@@ -38,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "example_flags.h"
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
 #include "rangepose/globalinit/odometry.h"
@@ -81,90 +82,6 @@ Prints the relative pose of robot 2's odometry frame in robot 1's (x, y,
 theta) with 3-sigma bounds from its marginal covariance, next to the truth.
 Exit status: 0 ok; 1 a step failed (or, with --check, the truth is outside
 the 3-sigma bounds); 2 bad command line.)";
-
-// Our own flags (not glog's or gflags' built-in ones).
-bool IsOurFlag(const std::string& name, gflags::CommandLineFlagInfo* info) {
-  return gflags::GetCommandLineFlagInfo(name.c_str(), info) &&
-         info->filename == __FILE__;
-}
-
-void PrintHelp() {
-  std::printf("embed_in_slam_backend: %s\n\nFlags:\n", kUsage);
-  std::vector<gflags::CommandLineFlagInfo> flags;
-  gflags::GetAllFlags(&flags);
-  for (const gflags::CommandLineFlagInfo& info : flags) {
-    if (info.filename != __FILE__) continue;
-    std::string default_value = info.default_value;
-    if (info.type == "double") {
-      char buffer[32];
-      std::snprintf(buffer, sizeof(buffer), "%g",
-                    std::stod(info.default_value));
-      default_value = buffer;
-    }
-    std::printf("  --%s (%s)\n      %s Default: %s.\n", info.name.c_str(),
-                info.type.c_str(), info.description.c_str(),
-                default_value.c_str());
-  }
-}
-
-bool IsHelpFlag(const std::string& arg) {
-  for (const char* name : {"-h", "-help", "--help", "-helpshort", "--helpshort",
-                           "-helpfull", "--helpfull", "-?"}) {
-    if (arg == name) return true;
-  }
-  return false;
-}
-
-// Sets the flags from the command line ("--name=value", "--name value",
-// "--bool_flag", "--nobool_flag") with gflags::SetCommandLineOption, so that
-// a bad command line gives exit status 2 (gflags' own parser would exit
-// with 1, and would accept glog's flags too).
-bool ParseFlags(int argc, char** argv, bool* help) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (IsHelpFlag(arg)) {
-      *help = true;
-      continue;
-    }
-    if (arg.size() < 2 || arg[0] != '-' || arg == "--") {
-      std::fprintf(stderr, "unexpected argument \"%s\" (see --help)\n",
-                   arg.c_str());
-      return false;
-    }
-    const std::string body = arg.substr(arg[1] == '-' ? 2 : 1);
-    const size_t eq = body.find('=');
-    std::string name = body.substr(0, eq);
-    gflags::CommandLineFlagInfo info;
-    bool negated = false;
-    if (!IsOurFlag(name, &info)) {
-      if (eq == std::string::npos && name.rfind("no", 0) == 0 &&
-          IsOurFlag(name.substr(2), &info) && info.type == "bool") {
-        negated = true;
-        name = name.substr(2);
-      } else {
-        std::fprintf(stderr, "unknown flag \"%s\" (see --help)\n", arg.c_str());
-        return false;
-      }
-    }
-    std::string value;
-    if (eq != std::string::npos) {
-      value = body.substr(eq + 1);
-    } else if (info.type == "bool") {
-      value = negated ? "false" : "true";
-    } else if (i + 1 < argc) {
-      value = argv[++i];
-    } else {
-      std::fprintf(stderr, "--%s needs a value (see --help)\n", name.c_str());
-      return false;
-    }
-    if (gflags::SetCommandLineOption(name.c_str(), value.c_str()).empty()) {
-      std::fprintf(stderr, "--%s=%s: not a valid %s\n", name.c_str(),
-                   value.c_str(), info.type.c_str());
-      return false;
-    }
-  }
-  return true;
-}
 
 // The user's own pose block layout: [x, y, theta], a robot in its own
 // odometry frame.
@@ -424,9 +341,9 @@ int Run() {
 int main(int argc, char** argv) {
   gflags::SetUsageMessage(kUsage);
   bool help = false;
-  if (!ParseFlags(argc, argv, &help)) return 2;
+  if (!rangepose::examples::ParseFlags(argc, argv, __FILE__, &help)) return 2;
   if (help) {
-    PrintHelp();
+    rangepose::examples::PrintHelp("embed_in_slam_backend", kUsage, __FILE__);
     return 0;
   }
   return Run();

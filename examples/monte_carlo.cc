@@ -55,6 +55,7 @@
 #include <thread>
 #include <vector>
 
+#include "example_flags.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/types.h"
@@ -141,87 +142,8 @@ Exit status: 0 ok; 1 a step failed (or, with --check, an output check
 failed); 2 bad command line.)";
 
 // ---------------------------------------------------------------------------
-// Command line (same conventions as embed_in_slam_backend: exit status 2 on a
-// bad command line).
-
-bool IsOurFlag(const std::string& name, gflags::CommandLineFlagInfo* info) {
-  return gflags::GetCommandLineFlagInfo(name.c_str(), info) &&
-         info->filename == __FILE__;
-}
-
-void PrintHelp() {
-  std::printf("monte_carlo: %s\n\nFlags:\n", kUsage);
-  std::vector<gflags::CommandLineFlagInfo> flags;
-  gflags::GetAllFlags(&flags);
-  for (const gflags::CommandLineFlagInfo& info : flags) {
-    if (info.filename != __FILE__) continue;
-    std::string default_value = info.default_value;
-    if (info.type == "double") {
-      char buffer[32];
-      std::snprintf(buffer, sizeof(buffer), "%g",
-                    std::stod(info.default_value));
-      default_value = buffer;
-    }
-    std::printf("  --%s (%s)\n      %s Default: %s.\n", info.name.c_str(),
-                info.type.c_str(), info.description.c_str(),
-                default_value.c_str());
-  }
-}
-
-bool IsHelpFlag(const std::string& arg) {
-  for (const char* name : {"-h", "-help", "--help", "-helpshort", "--helpshort",
-                           "-helpfull", "--helpfull", "-?"}) {
-    if (arg == name) return true;
-  }
-  return false;
-}
-
-bool ParseFlags(int argc, char** argv, bool* help) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (IsHelpFlag(arg)) {
-      *help = true;
-      continue;
-    }
-    if (arg.size() < 2 || arg[0] != '-' || arg == "--") {
-      std::fprintf(stderr, "unexpected argument \"%s\" (see --help)\n",
-                   arg.c_str());
-      return false;
-    }
-    const std::string body = arg.substr(arg[1] == '-' ? 2 : 1);
-    const size_t eq = body.find('=');
-    std::string name = body.substr(0, eq);
-    gflags::CommandLineFlagInfo info;
-    bool negated = false;
-    if (!IsOurFlag(name, &info)) {
-      if (eq == std::string::npos && name.rfind("no", 0) == 0 &&
-          IsOurFlag(name.substr(2), &info) && info.type == "bool") {
-        negated = true;
-        name = name.substr(2);
-      } else {
-        std::fprintf(stderr, "unknown flag \"%s\" (see --help)\n", arg.c_str());
-        return false;
-      }
-    }
-    std::string value;
-    if (eq != std::string::npos) {
-      value = body.substr(eq + 1);
-    } else if (info.type == "bool") {
-      value = negated ? "false" : "true";
-    } else if (i + 1 < argc) {
-      value = argv[++i];
-    } else {
-      std::fprintf(stderr, "--%s needs a value (see --help)\n", name.c_str());
-      return false;
-    }
-    if (gflags::SetCommandLineOption(name.c_str(), value.c_str()).empty()) {
-      std::fprintf(stderr, "--%s=%s: not a valid %s\n", name.c_str(),
-                   value.c_str(), info.type.c_str());
-      return false;
-    }
-  }
-  return true;
-}
+// Command line (examples/common/example_flags.h: exit status 2 on a bad
+// command line).
 
 // "0.01,0.05" -> {0.01, 0.05}; every entry finite and > 0.
 bool ParseSigmas(const std::string& text, std::vector<double>* sigmas) {
@@ -964,9 +886,9 @@ int Run() {
 int main(int argc, char** argv) {
   gflags::SetUsageMessage(kUsage);
   bool help = false;
-  if (!ParseFlags(argc, argv, &help)) return 2;
+  if (!rangepose::examples::ParseFlags(argc, argv, __FILE__, &help)) return 2;
   if (help) {
-    PrintHelp();
+    rangepose::examples::PrintHelp("monte_carlo", kUsage, __FILE__);
     return 0;
   }
   return Run();

@@ -13,5 +13,5 @@ if(TARGET rangepose_solvers)
     RANGEPOSE_MONTE_CARLO_PLOT_SCRIPT="${CMAKE_CURRENT_LIST_DIR}/plot_monte_carlo.gp")
   find_package(Threads REQUIRED)
   target_link_libraries(monte_carlo PRIVATE
-    rangepose::solvers gflags Threads::Threads)
+    rangepose::solvers rangepose_example_flags gflags Threads::Threads)
 endif()

@@ -9,3 +9,11 @@ target_include_directories(rangepose_simulation PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rangepose_simulation PUBLIC rangepose::solvers)
 target_compile_features(rangepose_simulation PUBLIC cxx_std_17)
+
+# rangepose_example_flags: the examples' command-line handling (gflags
+# definitions, exit status 2 on a bad command line).
+add_library(rangepose_example_flags STATIC example_flags.cc)
+target_include_directories(rangepose_example_flags PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rangepose_example_flags PUBLIC gflags)
+target_compile_features(rangepose_example_flags PUBLIC cxx_std_17)
