@@ -14,7 +14,7 @@ packages=(
   build-essential cmake git
   libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev
   libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
-  clang-format gnuplot-nox
+  clang-format gnuplot-nox zlib1g-dev
 )
 
 missing=()

@@ -17,3 +17,11 @@ target_include_directories(rangepose_example_flags PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rangepose_example_flags PUBLIC gflags)
 target_compile_features(rangepose_example_flags PUBLIC cxx_std_17)
+
+# rangepose_mrclam: the UTIAS MRCLAM dataset reader (plain or gzip files).
+find_package(ZLIB REQUIRED)
+add_library(rangepose_mrclam STATIC mrclam.cc)
+target_include_directories(rangepose_mrclam PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rangepose_mrclam PUBLIC rangepose::solvers
+  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+target_compile_features(rangepose_mrclam PUBLIC cxx_std_17)
