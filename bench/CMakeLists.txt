@@ -11,13 +11,8 @@ target_include_directories(rangepose_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 if(RANGEPOSE_WITH_CERES AND TARGET rangepose_solvers)
   target_sources(rangepose_bench PRIVATE estimator_bench.cc)
   target_link_libraries(rangepose_bench PRIVATE rangepose::solvers)
-  # BM_EstimateWithOdometry uses the two-robot simulator (examples/common),
-  # also when the examples are off.
-  if(NOT TARGET rangepose_simulation AND
-     EXISTS ${PROJECT_SOURCE_DIR}/examples/common/CMakeLists.txt)
-    add_subdirectory(${PROJECT_SOURCE_DIR}/examples/common
-                     ${PROJECT_BINARY_DIR}/bench/simulation)
-  endif()
+  # BM_EstimateWithOdometry uses the two-robot simulator (examples/common;
+  # the top-level CMakeLists.txt adds it whenever the benchmarks are on).
   if(TARGET rangepose_simulation)
     target_link_libraries(rangepose_bench PRIVATE rangepose_simulation)
     target_compile_definitions(rangepose_bench PRIVATE
