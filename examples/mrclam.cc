@@ -42,6 +42,7 @@
 #include "example_flags.h"
 #include "rangepose/globalinit/odometry.h"
 #include "rangepose/solvers/estimator.h"
+#include "truth_comparison.h"
 
 #ifndef RANGEPOSE_DEFAULT_DATA_DIR
 #define RANGEPOSE_DEFAULT_DATA_DIR "../shared/data/real"
@@ -135,21 +136,9 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kRadToDeg = 180.0 / kPi;
 const double kNaN = std::nan("");
 
-bool DirectoryExists(const std::string& path) {
-  struct stat st;
-  return stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-std::string Join(const std::string& dir, const std::string& name) {
-  if (dir.empty()) return name;
-  return dir.back() == '/' ? dir + name : dir + "/" + name;
-}
-
 std::string DataDir() {
-  if (!FLAGS_data_dir.empty()) return FLAGS_data_dir;
-  const char* env = std::getenv("RANGEPOSE_DATA_DIR");
-  if (env != nullptr && env[0] != '\0') return env;
-  return RANGEPOSE_DEFAULT_DATA_DIR;
+  return rangepose::examples::DataDirectory(FLAGS_data_dir,
+                                            RANGEPOSE_DEFAULT_DATA_DIR);
 }
 
 rangepose::mrclam::OdometryNoiseModel NoiseModelFromFlags() {
@@ -190,63 +179,19 @@ Eigen::Matrix3d IncrementCovariance(const rangepose::Pose2& increment,
 }
 
 // The result of one estimate against the truth.
-struct CaseResult {
+struct CaseResult : rangepose::examples::TruthComparison {
   std::string scenario;
   std::string odometry;  // "real" or "truth"
-  int num_measurements = 0;
-  std::string status = "error";
-  std::string message;
-  bool has_pose = false;
-  rangepose::Pose2 estimate, truth;
-  bool has_covariance = false;
-  Eigen::Vector3d bound3 = Eigen::Vector3d::Constant(kNaN);  // 3 sigma
-  double position_error = kNaN, heading_error = kNaN;        // m, rad
-  bool inside = false;
-  double nees = kNaN;
-  int outliers = 0;  // |whitened residual| > 3 at the estimate
 };
-
-rangepose::RobustLossType LossFromFlags() {
-  if (FLAGS_loss == "huber") return rangepose::RobustLossType::kHuber;
-  if (FLAGS_loss == "cauchy") return rangepose::RobustLossType::kCauchy;
-  return rangepose::RobustLossType::kNone;
-}
 
 CaseResult Solve(const rangepose::EstimationProblem& problem,
                  const rangepose::Pose2& truth) {
-  CaseResult c;
-  c.num_measurements = static_cast<int>(problem.measurements.size());
-  c.truth = truth;
   rangepose::EstimatorOptions options;
-  options.loss = LossFromFlags();
+  options.loss = rangepose::examples::LossFromName(FLAGS_loss);
   options.loss_scale = FLAGS_loss_scale;
-  const rangepose::EstimateResult r = rangepose::Estimate(problem, options);
-  c.status = rangepose::StatusCodeName(r.status.code());
-  c.message = r.status.message();
-  // An unobservable result still carries the refined pose; report the
-  // errors, but never as a confident answer (no bounds, not "inside").
-  const bool has_pose =
-      r.status.ok() || r.status.code() == rangepose::StatusCode::kUnobservable;
-  if (!has_pose) return c;
-  c.has_pose = true;
-  c.estimate = r.pose;
-  c.position_error = (r.pose.translation() - truth.translation()).norm();
-  c.heading_error = rangepose::WrapAngle(r.pose.theta - truth.theta);
-  for (const rangepose::RangeMeasurement& m : problem.measurements) {
-    const double predicted = (r.pose.Transform(m.v) - m.u).norm();
-    if (std::abs(m.range - predicted) > 3.0 * m.sigma) ++c.outliers;
-  }
-  if (r.status.ok() && r.has_covariance) {
-    c.has_covariance = true;
-    const Eigen::Vector3d error(r.pose.x - truth.x, r.pose.y - truth.y,
-                                c.heading_error);
-    c.inside = true;
-    for (int i = 0; i < 3; ++i) {
-      c.bound3(i) = 3.0 * std::sqrt(std::max(0.0, r.covariance(i, i)));
-      c.inside = c.inside && std::abs(error(i)) <= c.bound3(i);
-    }
-    c.nees = error.dot(r.covariance.ldlt().solve(error));
-  }
+  CaseResult c;
+  static_cast<rangepose::examples::TruthComparison&>(c) =
+      rangepose::examples::CompareWithTruth(problem, options, truth);
   return c;
 }
 
@@ -271,7 +216,8 @@ void PrintCase(const CaseResult& c) {
 std::string DatasetDir(const std::string& data_dir,
                        const std::string& dataset) {
   if (dataset.find('/') != std::string::npos) return dataset;
-  return Join(Join(data_dir, "mrclam"), dataset);
+  return rangepose::examples::JoinPath(
+      rangepose::examples::JoinPath(data_dir, "mrclam"), dataset);
 }
 
 // The ground-truth variant of a window: the Vicon poses in the same frames,
@@ -349,7 +295,7 @@ double RobotGtStart(const rangepose::mrclam::Dataset& d) {
 int RunWindow() {
   const std::string data_dir = DataDir();
   const std::string dir = DatasetDir(data_dir, FLAGS_dataset);
-  if (!DirectoryExists(dir)) {
+  if (!rangepose::examples::IsDirectory(dir)) {
     std::fprintf(stderr,
                  "mrclam: dataset folder %s not found (set --data_dir, "
                  "--dataset or RANGEPOSE_DATA_DIR; MRCLAM is at "
@@ -422,9 +368,10 @@ int RunWindow() {
   }
   std::printf("truth inside all 3-sigma bounds: %s\n", c.inside ? "yes" : "no");
   if (!FLAGS_output_dir.empty()) {
-    const std::string window_path = Join(FLAGS_output_dir, "mrclam_window.csv");
+    const std::string window_path =
+        rangepose::examples::JoinPath(FLAGS_output_dir, "mrclam_window.csv");
     const std::string summary_path =
-        Join(FLAGS_output_dir, "mrclam_summary.csv");
+        rangepose::examples::JoinPath(FLAGS_output_dir, "mrclam_summary.csv");
     FILE* f = std::fopen(summary_path.c_str(), "w");
     if (f == nullptr || !WriteWindowCsv(window_path, w, problem, c)) {
       if (f != nullptr) std::fclose(f);
@@ -628,7 +575,7 @@ int RunScenarios() {
       rangepose::mrclam::ReadScenarios(FLAGS_scenarios, &scenarios);
   if (!s.ok()) {
     std::fprintf(stderr, "mrclam: %s\n", s.ToString().c_str());
-    return DirectoryExists(data_dir) ? 1 : 77;
+    return rangepose::examples::IsDirectory(data_dir) ? 1 : 77;
   }
   // Scenario files are relative to the folder above scenarios/.
   std::string scenario_root = FLAGS_scenarios;
@@ -643,8 +590,8 @@ int RunScenarios() {
   for (const rangepose::mrclam::ScenarioInfo& info : scenarios) {
     std::fprintf(stderr, "mrclam: scenario %s ...\n", info.id.c_str());
     std::vector<rangepose::mrclam::ScenarioRow> rows;
-    s = rangepose::mrclam::ReadScenarioCsv(Join(scenario_root, info.file),
-                                           &rows);
+    s = rangepose::mrclam::ReadScenarioCsv(
+        rangepose::examples::JoinPath(scenario_root, info.file), &rows);
     if (!s.ok()) {
       std::fprintf(stderr, "mrclam: %s\n", s.ToString().c_str());
       return 1;
@@ -666,7 +613,7 @@ int RunScenarios() {
                                            ids, d.get());
         if (!s.ok()) {
           std::fprintf(stderr, "mrclam: %s\n", s.ToString().c_str());
-          return DirectoryExists(data_dir) ? 1 : 77;
+          return rangepose::examples::IsDirectory(data_dir) ? 1 : 77;
         }
       }
       rangepose::mrclam::WindowOptions options;
@@ -750,7 +697,8 @@ int RunScenarios() {
     std::printf("%swrote %s\n", summary, FLAGS_table.c_str());
   }
   if (!FLAGS_output_dir.empty()) {
-    const std::string path = Join(FLAGS_output_dir, "mrclam_scenarios.csv");
+    const std::string path =
+        rangepose::examples::JoinPath(FLAGS_output_dir, "mrclam_scenarios.csv");
     FILE* f = std::fopen(path.c_str(), "w");
     if (f == nullptr) {
       std::fprintf(stderr, "mrclam: cannot write %s\n", path.c_str());

@@ -5,6 +5,7 @@
 if(TARGET rangepose_mrclam)
   add_executable(mrclam ${CMAKE_CURRENT_LIST_DIR}/mrclam.cc)
   target_link_libraries(mrclam PRIVATE rangepose_mrclam rangepose_example_flags
+    rangepose_truth_comparison
     gflags)
   # Default data directory: ../shared/data/real beside the repository
   # (overridden by --data_dir or the environment variable RANGEPOSE_DATA_DIR).

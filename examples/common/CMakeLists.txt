@@ -25,3 +25,17 @@ target_include_directories(rangepose_mrclam PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rangepose_mrclam PUBLIC rangepose::solvers
   PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
 target_compile_features(rangepose_mrclam PUBLIC cxx_std_17)
+
+# rangepose_upf_rpe: the reader of the UPF_RPE 10 Hz UWB + VIO CSVs.
+add_library(rangepose_upf_rpe STATIC upf_rpe.cc)
+target_include_directories(rangepose_upf_rpe PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rangepose_upf_rpe PUBLIC rangepose::solvers)
+target_compile_features(rangepose_upf_rpe PUBLIC cxx_std_17)
+
+# rangepose_truth_comparison: an estimate against the known truth, and the
+# file helpers of the real-data examples.
+add_library(rangepose_truth_comparison STATIC truth_comparison.cc)
+target_include_directories(rangepose_truth_comparison PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rangepose_truth_comparison PUBLIC rangepose::solvers)
+target_compile_features(rangepose_truth_comparison PUBLIC cxx_std_17)
