@@ -40,8 +40,12 @@ option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   add_compile_options(-Wall -Wextra)
   if(RANGEPOSE_SANITIZE)
+    # Eigen switches to its own aligned malloc under AddressSanitizer; keep
+    # the plain one so that Eigen code shared with Debian's (uninstrumented)
+    # libceres.a allocates and frees alike.
     add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
-                        -fno-sanitize-recover=undefined)
+                        -fno-sanitize-recover=undefined
+                        -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
     add_link_options(-fsanitize=address,undefined)
   endif()
 endif()

@@ -17,12 +17,13 @@ Status SquaredResidualCovariance::Dense(const Eigen::MatrixXd& covariance,
                                         SquaredResidualCovariance* out) {
   SquaredResidualCovariance s;
   s.kind_ = Kind::kDense;
-  s.llt_.compute(covariance);
-  if (s.llt_.info() != Eigen::Success) {
+  auto llt = std::make_shared<Eigen::LLT<Eigen::MatrixXd>>(covariance);
+  if (llt->info() != Eigen::Success) {
     return Status::InvalidArgument(
         "the covariance of the squared-distance residuals is not positive "
         "definite");
   }
+  s.llt_ = std::move(llt);
   s.marginal_variances_ = covariance.diagonal();
   *out = std::move(s);
   return Status::Ok();
@@ -87,7 +88,7 @@ Eigen::MatrixXd SquaredResidualCovariance::Whiten(
     case Kind::kDiagonal:
       return marginal_variances_.cwiseSqrt().cwiseInverse().asDiagonal() * X;
     case Kind::kDense:
-      return factor * llt_.matrixL().solve(X);
+      return factor * llt_->matrixL().solve(X);
     case Kind::kChain:
       break;
   }
@@ -111,7 +112,7 @@ Eigen::VectorXd SquaredResidualCovariance::Solve(
     case Kind::kDiagonal:
       return e.cwiseQuotient(marginal_variances_);
     case Kind::kDense:
-      return llt_.solve(e) / scale_;
+      return llt_->solve(e) / scale_;
     case Kind::kChain:
       break;
   }

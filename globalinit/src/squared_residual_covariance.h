@@ -18,6 +18,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "rangepose/globalinit/odometry.h"
@@ -64,7 +65,8 @@ class SquaredResidualCovariance {
 
   Kind kind_ = Kind::kDiagonal;
   Eigen::VectorXd marginal_variances_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;  // dense
+  // Dense only (an empty Eigen::LLT is not safely copyable).
+  std::shared_ptr<const Eigen::LLT<Eigen::MatrixXd>> llt_;
   // Chain: per measurement k, the row h_k of H, the Kalman gain K_k and
   // innovation variance sigma_k, and the transition F_k from k - 1 to k.
   std::vector<Vector6d> h_, gain_;
