@@ -62,6 +62,7 @@
 #include <vector>
 
 #include "example_flags.h"
+#include "example_output.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/types.h"
 #include "rangepose/solvers/estimator.h"
@@ -113,6 +114,16 @@ DEFINE_bool(check, false,
             "with status 1 otherwise.");
 
 namespace {
+
+using rangepose::examples::ComputeQuartiles;
+using rangepose::examples::GnuplotAvailable;
+using rangepose::examples::HasQuote;
+using rangepose::examples::IsNonEmptyFile;
+using rangepose::examples::MakeDirectories;
+using rangepose::examples::Percent;
+using rangepose::examples::Quantile;
+using rangepose::examples::Quartiles;
+using rangepose::examples::TrialSeed;
 
 constexpr const char* kUsage =
     R"(the two-robot experiment of Trawny & Roumeliotis (ICRA 2010), Sec. VI,
@@ -178,17 +189,6 @@ struct NResult {
   bool inside_heading = false;   // |e_theta| <= 3 sigma_theta
   bool inside_all = false;       // x, y, theta each within 3 sigma
 };
-
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
-uint64_t TrialSeed(uint64_t base_seed, int trial) {
-  return SplitMix64(SplitMix64(base_seed) ^ static_cast<uint64_t>(trial));
-}
 
 rangepose::sim::TwoRobotSimulationOptions SimulationOptions(
     bool record_trajectories) {
@@ -315,34 +315,6 @@ bool RunTrial(int trial, std::vector<NResult>* results) {
 
 // ---------------------------------------------------------------------------
 // Statistics.
-
-// Quantile q in [0, 1] with linear interpolation between order statistics
-// (type 7, as R and numpy); NaN when empty.
-double Quantile(std::vector<double> values, double q) {
-  if (values.empty()) return kNaN;
-  std::sort(values.begin(), values.end());
-  const double pos = q * static_cast<double>(values.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(lo + 1, values.size() - 1);
-  return values[lo] +
-         (pos - static_cast<double>(lo)) * (values[hi] - values[lo]);
-}
-
-struct Quartiles {
-  double q25 = kNaN, median = kNaN, q75 = kNaN;
-};
-
-Quartiles ComputeQuartiles(const std::vector<double>& values) {
-  Quartiles q;
-  q.q25 = Quantile(values, 0.25);
-  q.median = Quantile(values, 0.5);
-  q.q75 = Quantile(values, 0.75);
-  return q;
-}
-
-double Percent(int count, int total) {
-  return total > 0 ? 100.0 * count / total : kNaN;
-}
 
 // The Fig. 5b row of one N.
 struct NSummary {
@@ -644,44 +616,9 @@ void PrintTable(const std::vector<NSummary>& summaries) {
   std::printf(" (linear/sdwls/sdwls2/refined)\n");
 }
 
-bool MakeDirectories(const std::string& path) {
-  std::string partial;
-  std::stringstream stream(path);
-  std::string part;
-  if (!path.empty() && path[0] == '/') partial = "/";
-  while (std::getline(stream, part, '/')) {
-    if (part.empty()) continue;
-    partial += part + "/";
-    if (::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) return false;
-  }
-  struct stat st;
-  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-bool FileExists(const std::string& path) {
-  struct stat st;
-  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) &&
-         st.st_size > 0;
-}
-
-// Single-quoted for sh; a gnuplot string literal is single-quoted too, so a
-// path with a quote is refused.
-bool HasQuote(const std::string& s) {
-  return s.find('\'') != std::string::npos || s.find('"') != std::string::npos;
-}
-
-bool GnuplotAvailable() {
-  if (FLAGS_gnuplot.find('/') != std::string::npos) {
-    return ::access(FLAGS_gnuplot.c_str(), X_OK) == 0;
-  }
-  const std::string command =
-      "command -v '" + FLAGS_gnuplot + "' >/dev/null 2>&1";
-  return std::system(command.c_str()) == 0;
-}
-
 // 0 drawn; 1 gnuplot failed; -1 gnuplot or the script is missing.
 int DrawPlots(const std::string& dir) {
-  if (!GnuplotAvailable()) {
+  if (!GnuplotAvailable(FLAGS_gnuplot)) {
     std::fprintf(stderr,
                  "two_robot_experiment: gnuplot (\"%s\") not found, so no "
                  "PNG plots were drawn; the CSV files are written. Install "
@@ -690,7 +627,7 @@ int DrawPlots(const std::string& dir) {
                  FLAGS_gnuplot.c_str());
     return -1;
   }
-  if (!FileExists(FLAGS_plot_script)) {
+  if (!IsNonEmptyFile(FLAGS_plot_script)) {
     std::fprintf(stderr,
                  "two_robot_experiment: the plot script %s is missing (pass "
                  "--plot_script=examples/plot_two_robot_experiment.gp); the "
@@ -920,7 +857,7 @@ int Run() {
     }
     if (plotted) {
       for (const std::string& png : {fig5a_png, fig5b_png}) {
-        if (!FileExists(png)) {
+        if (!IsNonEmptyFile(png)) {
           std::fprintf(stderr, "--check: %s is missing\n", png.c_str());
           ok = false;
         }

@@ -11,8 +11,9 @@ target_link_libraries(rangepose_simulation PUBLIC rangepose::solvers)
 target_compile_features(rangepose_simulation PUBLIC cxx_std_17)
 
 # rangepose_example_flags: the examples' command-line handling (gflags
-# definitions, exit status 2 on a bad command line).
-add_library(rangepose_example_flags STATIC example_flags.cc)
+# definitions, exit status 2 on a bad command line) and their shared output
+# helpers (example_output.h).
+add_library(rangepose_example_flags STATIC example_flags.cc example_output.cc)
 target_include_directories(rangepose_example_flags PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rangepose_example_flags PUBLIC gflags)
