@@ -758,43 +758,11 @@ int Run() {
   std::vector<std::vector<NResult>> results(trials);
   std::vector<char> simulated(trials, 0);
   const size_t total = static_cast<size_t>(trials);
-  std::atomic<size_t> next{0}, done{0};
-  auto worker = [&]() {
-    for (;;) {
-      const size_t j = next.fetch_add(1);
-      if (j >= total) return;
-      simulated[j] = RunTrial(static_cast<int>(j), &results[j]) ? 1 : 0;
-      done.fetch_add(1);
-    }
-  };
-  const auto start = std::chrono::steady_clock::now();
-  std::vector<std::thread> pool;
-  for (int k = 0; k < FLAGS_threads; ++k) pool.emplace_back(worker);
+  const double seconds = rangepose::examples::RunInParallel(
+      total, FLAGS_threads, FLAGS_progress, "runs", [&](size_t j) {
+        simulated[j] = RunTrial(static_cast<int>(j), &results[j]) ? 1 : 0;
+      });
 
-  const bool bar = FLAGS_progress && ::isatty(STDERR_FILENO);
-  while (bar && done.load() < total) {
-    const size_t d = done.load();
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-            .count();
-    const int width = 40;
-    const int filled = static_cast<int>(width * d / total);
-    const std::string hashes(filled, '#'), dots(width - filled, '.');
-    const double eta = d > 0 ? elapsed * (total - d) / d : 0.0;
-    std::fprintf(stderr, "\r[%s%s] %3d%%  %zu/%zu runs  %.0f s, ETA %.0f s ",
-                 hashes.c_str(), dots.c_str(),
-                 static_cast<int>(100 * d / total), d, total, elapsed, eta);
-    std::fflush(stderr);
-    std::this_thread::sleep_for(std::chrono::milliseconds(250));
-  }
-  for (std::thread& t : pool) t.join();
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
-  if (bar) {
-    std::fprintf(stderr, "\r[%s] 100%%  %zu/%zu runs  %.0f s%12s\n",
-                 std::string(40, '#').c_str(), total, total, seconds, "");
-  }
   const int failed_simulations = static_cast<int>(
       std::count(simulated.begin(), simulated.end(), static_cast<char>(0)));
   std::printf(

@@ -16,7 +16,8 @@ target_compile_features(rangepose_simulation PUBLIC cxx_std_17)
 add_library(rangepose_example_flags STATIC example_flags.cc example_output.cc)
 target_include_directories(rangepose_example_flags PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(rangepose_example_flags PUBLIC gflags)
+find_package(Threads REQUIRED)
+target_link_libraries(rangepose_example_flags PUBLIC gflags Threads::Threads)
 target_compile_features(rangepose_example_flags PUBLIC cxx_std_17)
 
 # rangepose_mrclam: the UTIAS MRCLAM dataset reader (plain or gzip files).

@@ -4,10 +4,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
+#include <thread>
 
 namespace rangepose {
 namespace examples {
@@ -79,6 +83,49 @@ bool GnuplotAvailable(const std::string& gnuplot) {
   }
   const std::string command = "command -v '" + gnuplot + "' >/dev/null 2>&1";
   return std::system(command.c_str()) == 0;
+}
+
+double RunInParallel(size_t total, int threads, bool progress, const char* unit,
+                     const std::function<void(size_t)>& job) {
+  std::atomic<size_t> next{0}, done{0};
+  auto worker = [&]() {
+    for (;;) {
+      const size_t j = next.fetch_add(1);
+      if (j >= total) return;
+      job(j);
+      done.fetch_add(1);
+    }
+  };
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::thread> pool;
+  for (int k = 0; k < threads; ++k) pool.emplace_back(worker);
+
+  const bool bar = progress && ::isatty(STDERR_FILENO);
+  while (bar && done.load() < total) {
+    const size_t d = done.load();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    const int width = 40;
+    const int filled = static_cast<int>(width * d / total);
+    const std::string hashes(filled, '#'), dots(width - filled, '.');
+    const double eta = d > 0 ? elapsed * (total - d) / d : 0.0;
+    std::fprintf(stderr, "\r[%s%s] %3d%%  %zu/%zu %s  %.0f s, ETA %.0f s ",
+                 hashes.c_str(), dots.c_str(),
+                 static_cast<int>(100 * d / total), d, total, unit, elapsed,
+                 eta);
+    std::fflush(stderr);
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
+  for (std::thread& t : pool) t.join();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  if (bar) {
+    std::fprintf(stderr, "\r[%s] 100%%  %zu/%zu %s  %.0f s%12s\n",
+                 std::string(40, '#').c_str(), total, total, unit, seconds, "");
+  }
+  return seconds;
 }
 
 }  // namespace examples

@@ -4,7 +4,9 @@
 #ifndef RANGEPOSE_EXAMPLES_COMMON_EXAMPLE_OUTPUT_H_
 #define RANGEPOSE_EXAMPLES_COMMON_EXAMPLE_OUTPUT_H_
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -39,6 +41,13 @@ bool IsNonEmptyFile(const std::string& path);
 // Whether `s` holds a quote (paths are single-quoted for sh and gnuplot,
 // so such a path is refused).
 bool HasQuote(const std::string& s);
+
+// Runs job(0) ... job(total - 1) on `threads` threads, each job taking the
+// next index (a job writes only its own result slot, so results do not depend
+// on the schedule). With `progress` and stderr a terminal, draws a progress
+// bar counting `unit`. Returns the wall time in seconds.
+double RunInParallel(size_t total, int threads, bool progress, const char* unit,
+                     const std::function<void(size_t)>& job);
 
 // `gnuplot` (a path, or a name looked up in PATH) can be run.
 bool GnuplotAvailable(const std::string& gnuplot);
