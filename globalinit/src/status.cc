@@ -10,6 +10,8 @@ const char* StatusCodeName(StatusCode code) {
       return "error";
     case StatusCode::kUnobservable:
       return "unobservable";
+    case StatusCode::kAmbiguous:
+      return "ambiguous";
     case StatusCode::kSolverFailure:
       return "solver_failure";
     case StatusCode::kInternal:

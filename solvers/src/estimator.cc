@@ -4,12 +4,15 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -84,6 +87,55 @@ EstimateStage SdWlsStage(const char* name, const SdWlsResult& r,
   return stage;
 }
 
+// Headings of the fallback grid (HeadingGridStage).
+constexpr int kGridHeadings = 12;
+
+// The fallback when SD-WLS fails numerically (nearly degenerate motion):
+// for each of kGridHeadings headings, the translation from the weighted
+// linear least squares of the squared distances (eq. 2 squared),
+// |p|^2 + 2 p^T w_i + |w_i|^2 = z_i^2 with w_i = C v_i - u_i, linear in
+// (p, |p|^2). Stage "heading_grid"; its candidates are the grid poses.
+EstimateStage HeadingGridStage(const EstimationProblem& problem) {
+  const std::vector<RangeMeasurement>& ms = problem.measurements;
+  const Eigen::Index n = static_cast<Eigen::Index>(ms.size());
+  EstimateStage stage;
+  stage.name = "heading_grid";
+  double best = std::numeric_limits<double>::infinity();
+  for (int h = 0; h < kGridHeadings; ++h) {
+    const double theta = -M_PI + 2.0 * M_PI * (h + 0.5) / kGridHeadings;
+    const Eigen::Matrix2d C = Eigen::Rotation2Dd(theta).toRotationMatrix();
+    Eigen::MatrixXd A(n, 3);
+    Eigen::VectorXd b(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector2d w = C * ms[i].v - ms[i].u;
+      const double weight = 1.0 /
+                            (problem.has_range_covariance
+                                 ? std::sqrt(problem.range_covariance(i, i))
+                                 : ms[i].sigma) /
+                            std::max(ms[i].range, 1e-9);
+      A.row(i) << weight * 2.0 * w.transpose(), weight;
+      b(i) = weight * (ms[i].range * ms[i].range - w.squaredNorm());
+    }
+    const Eigen::Vector3d x = A.colPivHouseholderQr().solve(b);
+    if (!x.allFinite()) continue;
+    SdWlsStationaryPoint point;
+    point.pose = Pose2{x(0), x(1), theta};
+    point.cost = 0.5 * (A * x - b).squaredNorm();
+    point.is_minimum = true;
+    stage.candidates.push_back(point);
+    if (point.cost < best) {
+      best = point.cost;
+      stage.pose = point.pose;
+      stage.cost = point.cost;
+    }
+  }
+  std::sort(stage.candidates.begin(), stage.candidates.end(),
+            [](const SdWlsStationaryPoint& a, const SdWlsStationaryPoint& b) {
+              return a.cost < b.cost;
+            });
+  return stage;
+}
+
 // Pass 1: the initial relative pose.
 Status Initialize(const EstimationProblem& problem,
                   const EstimatorOptions& options, EstimateResult* result) {
@@ -96,8 +148,30 @@ Status Initialize(const EstimationProblem& problem,
               ? SolveSdWls(problem.measurements, problem.range_covariance,
                            options.sdwls)
               : SolveSdWls(problem.measurements, options.sdwls);
+      if (r.status.code() == StatusCode::kSolverFailure) {
+        // Near-degenerate motion: seed the refinement from a heading grid;
+        // its information matrix then decides observability.
+        stage = HeadingGridStage(problem);
+        if (stage.candidates.empty()) return r.status;
+        stage.seconds = SecondsSince(start);
+        break;
+      }
       if (!r.status.ok()) return r.status;
       stage = SdWlsStage("sdwls", r, SecondsSince(start));
+      const bool has_minimum = std::any_of(
+          r.stationary_points.begin(), r.stationary_points.end(),
+          [](const SdWlsStationaryPoint& p) { return p.is_minimum; });
+      if (!has_minimum) {
+        // Only saddles or maxima of (13) to precision: as above, the grid
+        // adds starts (in a stage after the SD-WLS one).
+        result->stages.push_back(stage);
+        stage = HeadingGridStage(problem);
+        stage.seconds = SecondsSince(start);
+        if (stage.candidates.empty()) {
+          stage = result->stages.back();
+          result->stages.pop_back();
+        }
+      }
       break;
     }
     case InitializerType::kLinear: {
@@ -162,17 +236,6 @@ double LengthScale(const std::vector<RangeMeasurement>& measurements) {
   double sum = 0.0;
   for (const RangeMeasurement& m : measurements) sum += m.range * m.range;
   return std::sqrt(sum / std::max<size_t>(measurements.size(), 1));
-}
-
-// Names the direction that the information matrix does not constrain.
-std::string LostDirection(const Eigen::Matrix3d& information, double length) {
-  const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * information * D);
-  const Eigen::Vector3d v = eig.eigenvectors().col(0);
-  const double translation = v.head<2>().norm(), rotation = std::abs(v(2));
-  if (rotation > 0.9) return "the rotation";
-  if (translation > 0.9) return "the translation";
-  return "a combination of translation and rotation";
 }
 
 // Problem blocks. Owned here; the problem owns cost, loss and manifold objects.
@@ -458,11 +521,256 @@ Status SolveWindow(const EstimationProblem& input,
 
 // Local minima of the SD-WLS stage to start the refinement from: the WLS
 // cost (5) can order nearby minima differently from (13).
-constexpr int kMaxRefinementStarts = 6;
+constexpr int kMaxRefinementStarts = 12;
+
+// chi2_3^-1(p): bisection on F(x) = erf(sqrt(x/2)) - sqrt(2x/pi) exp(-x/2).
+double ChiSquare3Quantile(double p) {
+  double lo = 0.0, hi = 200.0;
+  for (int it = 0; it < 100; ++it) {
+    const double x = 0.5 * (lo + hi);
+    const double cdf = std::erf(std::sqrt(0.5 * x)) -
+                       std::sqrt(2.0 * x / M_PI) * std::exp(-0.5 * x);
+    (cdf < p ? lo : hi) = x;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The 3-sigma region of a 3-dof Gaussian: chi2_3^-1(0.9973).
+constexpr double kThreeSigmaMahalanobis2 = 14.16;
+
+// Two refined poses are the same minimum when they agree to this (translation
+// over the ranges' RMS plus heading in radians).
+constexpr double kSameMinimum = 1e-5;
+
+double PoseDistance(const Pose2& a, const Pose2& b, double length) {
+  return std::hypot(a.x - b.x, a.y - b.y) / length +
+         std::abs(WrapAngle(a.theta - b.theta));
+}
+
+Pose2 RelativePose(const Blocks& blocks) {
+  return Pose2{blocks.relative[0], blocks.relative[1],
+               WrapAngle(blocks.relative[2])};
+}
+
+// Rigid formation: the best rigid fit u_i ~ R v_i + t (2-D Procrustes). Its
+// RMS residual is returned; when it is ~0 every range is |t' + R' v_i - u_i|
+// for one circle of poses (R' = R, t' on a circle around t), and the ranges
+// cannot tell them apart.
+double RigidFormationResidual(const std::vector<RangeMeasurement>& ms) {
+  Eigen::Vector2d mean_u = Eigen::Vector2d::Zero(),
+                  mean_v = Eigen::Vector2d::Zero();
+  for (const RangeMeasurement& m : ms) {
+    mean_u += m.u;
+    mean_v += m.v;
+  }
+  mean_u /= static_cast<double>(ms.size());
+  mean_v /= static_cast<double>(ms.size());
+  double dot = 0.0, cross = 0.0;
+  for (const RangeMeasurement& m : ms) {
+    const Eigen::Vector2d a = m.u - mean_u, b = m.v - mean_v;
+    dot += a.dot(b);
+    cross += a.y() * b.x() - a.x() * b.y();
+  }
+  const Eigen::Matrix2d R =
+      Eigen::Rotation2Dd(std::atan2(cross, dot)).toRotationMatrix();
+  double sum = 0.0;
+  for (const RangeMeasurement& m : ms) {
+    sum += (m.u - mean_u - R * (m.v - mean_v)).squaredNorm();
+  }
+  return std::sqrt(sum / static_cast<double>(ms.size()));
+}
+
+Status CheckRigidFormation(const EstimationProblem& problem,
+                           const EstimatorOptions& options) {
+  if (!(options.rigid_formation_sigmas > 0.0)) return Status::Ok();
+  const std::vector<RangeMeasurement>& ms = problem.measurements;
+  double variance = 0.0;
+  for (size_t i = 0; i < ms.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    variance += problem.has_range_covariance ? problem.range_covariance(k, k)
+                                             : ms[i].sigma * ms[i].sigma;
+  }
+  const double sigma = std::sqrt(variance / static_cast<double>(ms.size()));
+  const double residual = RigidFormationResidual(ms);
+  if (residual < options.rigid_formation_sigmas * sigma) {
+    char buffer[160];
+    std::snprintf(buffer, sizeof(buffer),
+                  "the robots moved in rigid formation (u_i = R v_i + t up to "
+                  "%.3g m RMS, below %.3g range sigmas of %.3g m)",
+                  residual, options.rigid_formation_sigmas, sigma);
+    return Status::Unobservable(
+        std::string(buffer) +
+        ": the ranges do not determine the translation (the bearing from "
+        "robot 1 to robot 2 is lost); the robots must move differently from "
+        "each other between measurements");
+  }
+  return Status::Ok();
+}
+
+// Measurements repeated at the same pair of places (u_i, v_i) carry one
+// equation between them; fewer than three distinct pairs leave a family of
+// poses (the SD-WLS system (13) is then singular).
+Status CheckDistinctPlaces(const std::vector<RangeMeasurement>& ms) {
+  double scale = 0.0;
+  for (const RangeMeasurement& m : ms) {
+    scale = std::max({scale, m.u.cwiseAbs().maxCoeff(),
+                      m.v.cwiseAbs().maxCoeff(), std::abs(m.range)});
+  }
+  const double tol = 1e-9 * std::max(scale, 1e-300);
+  std::vector<size_t> distinct;
+  for (size_t i = 0; i < ms.size() && distinct.size() < 3; ++i) {
+    bool known = false;
+    for (size_t j : distinct) {
+      known = known || ((ms[i].u - ms[j].u).norm() <= tol &&
+                        (ms[i].v - ms[j].v).norm() <= tol);
+    }
+    if (!known) distinct.push_back(i);
+  }
+  if (distinct.size() >= 3) return Status::Ok();
+  return Status::Unobservable(
+      "the measurements were taken at only " + std::to_string(distinct.size()) +
+      " distinct pairs of places (u_i, v_i): each pair gives one distance "
+      "equation, so the translation and rotation are not determined; "
+      "measure at three or more places along more varied motion");
+}
+
+// What is known about one refined minimum: its marginal covariance and
+// information, and whether they determine the pose.
+struct Uncertainty {
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  bool have_information = false;
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d eigenvalues = Eigen::Vector3d::Zero();  // scaled, ascending
+  bool observable = true;
+  std::string why;  // when not observable
+};
+
+// Covariance from Ceres; the observability check uses its inverse, the
+// marginal information of the relative pose. When there is no covariance
+// (switched off, or Ceres finds the Jacobian rank deficient) the marginal
+// information is formed from the sparse Jacobian instead.
+Uncertainty ComputeUncertainty(const EstimationProblem& input,
+                               const EstimatorOptions& options,
+                               const RefinementSolution& solution) {
+  Uncertainty u;
+  const Blocks& blocks = *solution.blocks;
+  ceres::Problem* problem = solution.problem.get();
+  const double length = LengthScale(input.measurements);
+  bool covariance_failed = false;
+  if (options.compute_covariance) {
+    ceres::Covariance::Options covariance_options;
+    covariance_options.algorithm_type =
+        input.has_odometry && input.measurements.size() > kMaxDenseCovariance
+            ? ceres::SPARSE_QR
+            : ceres::DENSE_SVD;
+    ceres::Covariance covariance(covariance_options);
+    std::vector<std::pair<const double*, const double*>> pairs = {
+        {blocks.relative, blocks.relative}};
+    if (covariance.Compute(pairs, problem)) {
+      double c[9];
+      covariance.GetCovarianceBlockInTangentSpace(blocks.relative,
+                                                  blocks.relative, c);
+      u.covariance =
+          Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c);
+      u.covariance = 0.5 * (u.covariance + u.covariance.transpose());
+      Eigen::LDLT<Eigen::Matrix3d> ldlt(u.covariance);
+      if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+        u.information = ldlt.solve(Eigen::Matrix3d::Identity());
+        u.information = 0.5 * (u.information + u.information.transpose());
+        u.have_information = u.information.allFinite();
+      }
+      u.has_covariance = u.have_information;
+      covariance_failed = !u.have_information;
+    } else {
+      covariance_failed = true;
+    }
+  }
+  if (!u.have_information) {
+    u.have_information = MarginalInformation(problem, blocks, &u.information);
+  }
+  u.observable = !covariance_failed;
+  if (u.have_information) {
+    // Scaled so that translation (over L) and heading are comparable; the
+    // scaled covariance is the inverse of D I D.
+    const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * u.information * D);
+    u.eigenvalues = eig.eigenvalues();
+    const double top = std::max(u.eigenvalues(2), 1e-300);
+    const double weakest = u.eigenvalues(0);
+    const Eigen::Vector3d v = eig.eigenvectors().col(0);
+    const double translation = v.head<2>().norm(), rotation = std::abs(v(2));
+    const std::string direction =
+        rotation > 0.9      ? "the rotation"
+        : translation > 0.9 ? "the translation"
+                            : "a combination of translation and rotation";
+    const double max_sd = options.max_standard_deviation;
+    if (!(weakest > kMinReciprocalCondition * top)) {
+      u.observable = false;
+      u.why = "the information matrix leaves " + direction + " undetermined";
+    } else if (std::isfinite(max_sd) && weakest * max_sd * max_sd < 1.0) {
+      u.observable = false;
+      char buffer[200];
+      std::snprintf(buffer, sizeof(buffer),
+                    " is only weakly determined: its standard deviation is "
+                    "%.3g (heading in rad, translation over the range RMS "
+                    "%.3g m), above max_standard_deviation %.3g",
+                    1.0 / std::sqrt(weakest), length, max_sd);
+      u.why = direction + buffer;
+    }
+  } else if (!u.observable) {
+    u.why = "the information matrix leaves some direction undetermined";
+  }
+  if (!u.observable) {
+    u.has_covariance = false;
+    u.covariance.setZero();
+  }
+  return u;
+}
+
+// Sorts by cost and drops repeats of the same minimum.
+void SortAndMerge(std::vector<RefinementSolution>* solutions, double length) {
+  std::sort(solutions->begin(), solutions->end(),
+            [](const RefinementSolution& a, const RefinementSolution& b) {
+              return a.summary.final_cost < b.summary.final_cost;
+            });
+  std::vector<RefinementSolution> merged;
+  for (RefinementSolution& s : *solutions) {
+    bool known = false;
+    for (const RefinementSolution& m : merged) {
+      known =
+          known || PoseDistance(RelativePose(*s.blocks),
+                                RelativePose(*m.blocks), length) < kSameMinimum;
+    }
+    if (!known) merged.push_back(std::move(s));
+  }
+  *solutions = std::move(merged);
+}
+
+// Keeps the solutions whose cost is within the ambiguity threshold of the
+// first (the best) one; 2 dJ < threshold, with J = 1/2 sum r^2.
+template <typename T, typename Cost>
+void KeepNearOptimal(double threshold, Cost cost, std::vector<T>* items) {
+  if (items->empty()) return;
+  const double best = cost(items->front());
+  std::vector<T> kept;
+  for (T& item : *items) {
+    if (kept.empty() || 2.0 * (cost(item) - best) < threshold) {
+      kept.push_back(std::move(item));
+    }
+  }
+  *items = std::move(kept);
+}
 
 void Refine(const EstimationProblem& input, const EstimatorOptions& options,
             EstimateResult* result) {
   const auto start = Clock::now();
+  const double length = LengthScale(input.measurements);
+  // 2 dJ below this: a minimum the data cannot reject (0: only exact ties).
+  const double threshold =
+      options.ambiguity_probability > 0.0
+          ? ChiSquare3Quantile(options.ambiguity_probability)
+          : 0.0;
   // Starts: the last stage's answer, then the local minima of every SD-WLS
   // stage, latest stage first (the relinearised pass can prefer a wrong
   // minimum when odometry has drifted; pass 1's are then still tried).
@@ -472,19 +780,17 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
     for (const SdWlsStationaryPoint& sp : stage->candidates) {
       if (static_cast<int>(starts.size()) >= kMaxRefinementStarts) break;
       if (!sp.is_minimum) continue;
-      const Pose2& p = sp.pose;
       bool known = false;
       for (const Pose2& q : starts) {
-        known = known || std::hypot(p.x - q.x, p.y - q.y) +
-                                 std::abs(WrapAngle(p.theta - q.theta)) <
-                             1e-9;
+        known = known || PoseDistance(sp.pose, q, 1.0) < 1e-9;
       }
-      if (!known) starts.push_back(p);
+      if (!known) starts.push_back(sp.pose);
     }
   }
 
   // Without odometry and robust loss, the starts are ranked by a cheap
-  // polish on (5), and Ceres refines the best ones (ties within 1e-6).
+  // polish on (5), and Ceres refines only the distinct minima within the
+  // ambiguity threshold of the best (ties within 1e-6 when it is off).
   if (!input.has_odometry && options.loss == RobustLossType::kNone &&
       starts.size() > 1) {
     Eigen::MatrixXd whitening;
@@ -496,17 +802,21 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
     std::vector<std::pair<double, Pose2>> ranked;
     for (Pose2 p : starts) {
       const double cost = PolishWls(input.measurements, whitening, &p);
-      if (std::isfinite(cost)) ranked.emplace_back(cost, p);
+      if (!std::isfinite(cost)) continue;
+      bool known = false;
+      for (const auto& r : ranked) {
+        known = known || PoseDistance(r.second, p, length) < kSameMinimum;
+      }
+      if (!known) ranked.emplace_back(cost, p);
     }
     std::sort(ranked.begin(), ranked.end(),
               [](const auto& a, const auto& b) { return a.first < b.first; });
     if (!ranked.empty()) {
+      const double keep = std::max(threshold, 2e-6 * ranked.front().first);
+      KeepNearOptimal(
+          keep, [](const auto& r) { return r.first; }, &ranked);
       starts.clear();
-      for (const auto& [cost, pose] : ranked) {
-        if (cost <= ranked.front().first * (1.0 + 1e-6) + 1e-12) {
-          starts.push_back(pose);
-        }
-      }
+      for (const auto& r : ranked) starts.push_back(r.second);
     }
   }
 
@@ -514,12 +824,13 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
   // many measurements drifts far from the optimum (Gauss-Newton can then end
   // in a wrong local minimum). So the starts are compared on the first
   // kFirstWindow measurements (dead reckoning is close there); then the
-  // whole problem is solved from the best one, with the chains initialised
+  // whole problem is solved from the best ones, with the chains initialised
   // by a Kalman smoother that holds the relative pose fixed.
   const int n = static_cast<int>(input.measurements.size());
-  int count = input.has_odometry ? std::min(n, kFirstWindow) : n;
-  RefinementSolution best;
+  const int count = input.has_odometry ? std::min(n, kFirstWindow) : n;
+  std::vector<RefinementSolution> solutions;
   int iterations = 0;
+  std::string failure;
   for (const Pose2& initial : starts) {
     auto blocks = std::make_unique<Blocks>();
     blocks->relative[0] = initial.x;
@@ -531,129 +842,124 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
         SolveWindow(input, options, count, std::move(blocks), &candidate);
     if (!result->status.ok()) return;
     iterations += static_cast<int>(candidate.summary.iterations.size());
-    if (!candidate.summary.IsSolutionUsable()) continue;
-    if (best.problem == nullptr ||
-        candidate.summary.final_cost < best.summary.final_cost) {
-      best = std::move(candidate);
+    if (!candidate.summary.IsSolutionUsable()) {
+      failure = candidate.summary.message;
+      continue;
     }
+    solutions.push_back(std::move(candidate));
   }
-  if (best.problem != nullptr && count < n) {
+  SortAndMerge(&solutions, length);
+  KeepNearOptimal(
+      threshold,
+      [](const RefinementSolution& s) { return s.summary.final_cost; },
+      &solutions);
+  if (!solutions.empty() && count < n) {
     std::vector<double> variances(n);
     for (int i = 0; i < n; ++i) {
       const RangeMeasurement& m = input.measurements[i];
       variances[i] = input.has_range_covariance ? input.range_covariance(i, i)
                                                 : m.sigma * m.sigma;
     }
-    auto blocks = std::make_unique<Blocks>();
-    std::copy(best.blocks->relative, best.blocks->relative + 3,
-              blocks->relative);
-    const Pose2 relative{blocks->relative[0], blocks->relative[1],
-                         blocks->relative[2]};
-    std::vector<Pose2> robot1, robot2;
-    internal::SmoothOdometryChains(input, variances, relative, &robot1,
-                                   &robot2);
-    for (int k = 0; k < n; ++k) {
-      blocks->robot1.push_back({robot1[k].x, robot1[k].y, robot1[k].theta});
-      blocks->robot2.push_back({robot2[k].x, robot2[k].y, robot2[k].theta});
+    std::vector<RefinementSolution> full_solutions;
+    for (const RefinementSolution& window : solutions) {
+      auto blocks = std::make_unique<Blocks>();
+      std::copy(window.blocks->relative, window.blocks->relative + 3,
+                blocks->relative);
+      std::vector<Pose2> robot1, robot2;
+      internal::SmoothOdometryChains(
+          input, variances, RelativePose(*window.blocks), &robot1, &robot2);
+      for (int k = 0; k < n; ++k) {
+        blocks->robot1.push_back({robot1[k].x, robot1[k].y, robot1[k].theta});
+        blocks->robot2.push_back({robot2[k].x, robot2[k].y, robot2[k].theta});
+      }
+      RefinementSolution full;
+      result->status = SolveWindow(input, options, n, std::move(blocks), &full);
+      if (!result->status.ok()) return;
+      iterations += static_cast<int>(full.summary.iterations.size());
+      if (!full.summary.IsSolutionUsable()) {
+        failure = full.summary.message;
+        continue;
+      }
+      full_solutions.push_back(std::move(full));
     }
-    RefinementSolution full;
-    result->status = SolveWindow(input, options, n, std::move(blocks), &full);
-    if (!result->status.ok()) return;
-    iterations += static_cast<int>(full.summary.iterations.size());
-    if (!full.summary.IsSolutionUsable()) {
-      best.summary.message = full.summary.message;
-      best.problem.reset();
-    } else {
-      best = std::move(full);
-    }
+    solutions = std::move(full_solutions);
+    SortAndMerge(&solutions, length);
+    KeepNearOptimal(
+        threshold,
+        [](const RefinementSolution& s) { return s.summary.final_cost; },
+        &solutions);
   }
-  if (best.problem == nullptr) {
+  if (solutions.empty()) {
     result->status = Status::SolverFailure(
-        "Ceres refinement failed from every start: " + best.summary.message);
+        "Ceres refinement failed from every start: " + failure);
     return;
   }
-  const std::unique_ptr<Blocks>& blocks = best.blocks;
-  const std::unique_ptr<ceres::Problem>& problem = best.problem;
+  const RefinementSolution& best = solutions.front();
   const ceres::Solver::Summary& summary = best.summary;
   result->termination = summary.termination_type;
   result->iterations = iterations;
   result->ceres_brief_report = summary.BriefReport();
-  result->pose = Pose2{blocks->relative[0], blocks->relative[1],
-                       WrapAngle(blocks->relative[2])};
+  result->pose = RelativePose(*best.blocks);
   result->cost = summary.final_cost;  // 1/2 sum of squared whitened residuals
   EstimateStage stage;
   stage.name = "refine";
   stage.pose = result->pose;
   stage.cost = result->cost;
 
-  // Covariance from Ceres; the observability check uses its inverse, the
-  // marginal information of the relative pose. When there is no covariance
-  // (switched off, or Ceres finds the Jacobian rank deficient) the marginal
-  // information is formed from the sparse Jacobian instead.
-  const double length = LengthScale(input.measurements);
-  Eigen::Matrix3d information;
-  bool have_information = false;
-  bool covariance_failed = false;
-  if (options.compute_covariance) {
-    ceres::Covariance::Options covariance_options;
-    covariance_options.algorithm_type =
-        input.has_odometry && input.measurements.size() > kMaxDenseCovariance
-            ? ceres::SPARSE_QR
-            : ceres::DENSE_SVD;
-    ceres::Covariance covariance(covariance_options);
-    std::vector<std::pair<const double*, const double*>> pairs = {
-        {blocks->relative, blocks->relative}};
-    if (covariance.Compute(pairs, problem.get())) {
-      double c[9];
-      covariance.GetCovarianceBlockInTangentSpace(blocks->relative,
-                                                  blocks->relative, c);
-      result->covariance =
-          Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c);
-      result->covariance =
-          0.5 * (result->covariance + result->covariance.transpose());
-      Eigen::LDLT<Eigen::Matrix3d> ldlt(result->covariance);
-      if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-        information = ldlt.solve(Eigen::Matrix3d::Identity());
-        information = 0.5 * (information + information.transpose());
-        have_information = information.allFinite();
-      }
-      result->has_covariance = have_information;
-      covariance_failed = !have_information;
-    } else {
-      covariance_failed = true;
+  // The best minimum's uncertainty, then the alternatives': those inside the
+  // best one's 3-sigma region are the same answer.
+  const Uncertainty u = ComputeUncertainty(input, options, best);
+  result->has_covariance = u.has_covariance;
+  result->covariance = u.covariance;
+  result->information_eigenvalues = u.eigenvalues;
+  result->minima.push_back(
+      {result->pose, result->cost, u.has_covariance, u.covariance});
+  std::string unobservable = u.observable ? "" : u.why;
+  for (size_t k = 1; k < solutions.size(); ++k) {
+    const Pose2 pose = RelativePose(*solutions[k].blocks);
+    if (u.have_information && u.observable) {
+      Eigen::Vector3d d(pose.x - result->pose.x, pose.y - result->pose.y,
+                        WrapAngle(pose.theta - result->pose.theta));
+      if (d.dot(u.information * d) < kThreeSigmaMahalanobis2) continue;
     }
-  }
-  if (!have_information) {
-    have_information =
-        MarginalInformation(problem.get(), *blocks, &information);
-  }
-  bool observable = !covariance_failed;
-  if (have_information) {
-    const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * information * D,
-                                                       Eigen::EigenvaluesOnly);
-    result->information_eigenvalues = eig.eigenvalues();
-    const double top = std::max(eig.eigenvalues()(2), 1e-300);
-    if (!(eig.eigenvalues()(0) > kMinReciprocalCondition * top)) {
-      observable = false;
+    const Uncertainty alternative =
+        ComputeUncertainty(input, options, solutions[k]);
+    if (!alternative.observable && unobservable.empty()) {
+      unobservable =
+          "at a near-optimal alternative minimum, " + alternative.why;
     }
+    result->minima.push_back({pose, solutions[k].summary.final_cost,
+                              alternative.has_covariance,
+                              alternative.covariance});
   }
-  if (!observable) {
+  if (!unobservable.empty()) {
     result->has_covariance = false;
     result->covariance.setZero();
-    const std::string direction = have_information
-                                      ? LostDirection(information, length)
-                                      : std::string("some direction");
+    for (EstimateMinimum& m : result->minima) {
+      m.has_covariance = false;
+      m.covariance.setZero();
+    }
     result->status = Status::Unobservable(
-        "the pose is not fully observable: the information matrix leaves " +
-        direction +
-        " undetermined; the robots must move more (both of them, not in "
-        "rigid formation) between measurements");
+        "the pose is not fully observable: " + unobservable +
+        "; the robots must move more (both of them, not in rigid formation) "
+        "between measurements");
+  } else if (result->minima.size() > 1) {
+    char buffer[200];
+    std::snprintf(buffer, sizeof(buffer),
+                  "%zu local minima explain the ranges about equally well (2 "
+                  "dJ = %.3g to the next, below %.3g, the chi-square "
+                  "quantile at ambiguity_probability %.3g)",
+                  result->minima.size(),
+                  2.0 * (result->minima[1].cost - result->minima[0].cost),
+                  threshold, options.ambiguity_probability);
+    result->status = Status::Ambiguous(
+        std::string(buffer) +
+        "; see the minima, best first, each with its covariance; more "
+        "measurements or more motion will separate them");
   }
   stage.seconds = SecondsSince(start);
   result->stages.push_back(stage);
 }
-
 }  // namespace
 
 ceres::Solver::Options EstimatorOptions::DefaultSolverOptions() {
@@ -686,6 +992,16 @@ bool EstimatorOptions::IsValid(std::string* error) const {
       (!std::isfinite(initial_pose.x) || !std::isfinite(initial_pose.y) ||
        !std::isfinite(initial_pose.theta))) {
     return fail("initial_pose is not finite");
+  }
+  if (!(ambiguity_probability >= 0.0 && ambiguity_probability < 1.0)) {
+    return fail("ambiguity_probability must be in [0, 1)");
+  }
+  if (!(max_standard_deviation > 0.0)) {
+    return fail("max_standard_deviation must be > 0 (inf to switch it off)");
+  }
+  if (!(rigid_formation_sigmas >= 0.0 &&
+        std::isfinite(rigid_formation_sigmas))) {
+    return fail("rigid_formation_sigmas must be finite and >= 0");
   }
   if (!(relative_pose_tolerance >= 0.0)) {
     return fail("relative_pose_tolerance must be >= 0");
@@ -724,6 +1040,10 @@ EstimateResult Estimate(const EstimationProblem& problem,
   if (result.status.ok()) {
     result.status = CheckRotationObservable(problem.measurements);
   }
+  if (result.status.ok()) {
+    result.status = CheckDistinctPlaces(problem.measurements);
+  }
+  if (result.status.ok()) result.status = CheckRigidFormation(problem, options);
   if (!result.status.ok()) return result;
   if (problem.has_range_covariance && options.loss != RobustLossType::kNone) {
     // A robust loss acts on single ranges. A diagonal covariance is the

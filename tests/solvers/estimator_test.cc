@@ -220,10 +220,20 @@ bool IsSymmetricPositiveDefinite(const Eigen::Matrix3d& c) {
   return eig.eigenvalues()(0) > 0.0;
 }
 
+double Nees(const Pose2& pose, const Eigen::Matrix3d& covariance,
+            const Pose2& truth) {
+  const Eigen::Vector3d e(pose.x - truth.x, pose.y - truth.y,
+                          WrapAngle(pose.theta - truth.theta));
+  return e.dot(covariance.ldlt().solve(e));
+}
+
 double Nees(const EstimateResult& r, const Pose2& truth) {
-  const Eigen::Vector3d e(r.pose.x - truth.x, r.pose.y - truth.y,
-                          WrapAngle(r.pose.theta - truth.theta));
-  return e.dot(r.covariance.ldlt().solve(e));
+  return Nees(r.pose, r.covariance, truth);
+}
+
+// Ok, or ambiguous with the answer listed first among the minima.
+bool HasPose(const EstimateResult& r) {
+  return r.status.ok() || r.status.code() == StatusCode::kAmbiguous;
 }
 
 EstimationProblem ProblemOf(const Instance& inst) {
@@ -331,8 +341,12 @@ TEST(EstimatorTest, NoiseFreeRecoversTruthWithZeroCost) {
     opt.attach_frames_at_first = seed % 5 != 4;
     const Instance inst = GenerateInstance(opt, 100 + seed);
     const EstimateResult r = Estimate(ProblemOf(inst));
-    ASSERT_TRUE(r.status.ok())
+    // A second minimum can sit close in cost to the zero-cost truth: then
+    // the truth is the answer, listed first.
+    ASSERT_TRUE(HasPose(r))
         << "seed " << 100 + seed << ": " << r.status.ToString();
+    ASSERT_FALSE(r.minima.empty());
+    EXPECT_EQ(r.minima[0].pose.x, r.pose.x);
     const double scale = testing::SceneScale(inst.measurements);
     EXPECT_LT(PositionError(r.pose, inst.truth) / scale, 1e-8)
         << "seed " << 100 + seed;
@@ -360,7 +374,7 @@ TEST(EstimatorTest, NoiseFreeWithOdometryRecoversTruthAndMarginalCovariance) {
     const OdometryInstance oi =
         MakeOdometryInstance(opt, 2000 + seed, 0.05, 0.02, false);
     const EstimateResult r = Estimate(oi.problem);
-    ASSERT_TRUE(r.status.ok())
+    ASSERT_TRUE(HasPose(r))
         << "seed " << 2000 + seed << ": " << r.status.ToString();
     EXPECT_LT(PositionError(r.pose, oi.truth), 1e-7) << "seed " << 2000 + seed;
     EXPECT_LT(HeadingError(r.pose, oi.truth), 1e-7) << "seed " << 2000 + seed;
@@ -406,7 +420,8 @@ TEST(EstimatorTest, CovarianceMatchesFiniteDifferenceInformation) {
     const Instance inst = GenerateInstance(opt, 3000 + seed);
     const EstimationProblem problem = ProblemOf(inst);
     const EstimateResult r = Estimate(problem);
-    ASSERT_TRUE(r.status.ok()) << "seed " << 3000 + seed;
+    ASSERT_TRUE(HasPose(r))
+        << "seed " << 3000 + seed << ": " << r.status.ToString();
     ASSERT_TRUE(r.has_covariance);
     EXPECT_TRUE(IsSymmetricPositiveDefinite(r.covariance)) << r.covariance;
     const Eigen::Matrix3d reference = ReferenceCovariance(problem, r.pose);
@@ -440,7 +455,7 @@ TEST(EstimatorTest, NoisyOdometryIsTheJointOptimumWithConsistentCovariance) {
     const OdometryInstance oi =
         MakeOdometryInstance(opt, 4000 + seed, 0.03, 0.01, true);
     const EstimateResult r = Estimate(oi.problem);
-    if (!r.status.ok()) {
+    if (!HasPose(r)) {
       ADD_FAILURE() << "seed " << 4000 + seed << ": " << r.status.ToString();
       continue;
     }
@@ -502,8 +517,10 @@ TEST(EstimatorTest, NoisyOdometryIsTheJointOptimumWithConsistentCovariance) {
 // degrees of freedom: median 2.37, 95% below 7.81.
 TEST(EstimatorTest, CovarianceIsConsistentInThePapersSetting) {
   constexpr int kTrials = 1000;
-  std::vector<double> nees;
-  int failures = 0;
+  // all: the answer (minima[0]) of every trial with a pose; ok: the trials
+  // reported ok.
+  std::vector<double> all, ok;
+  int failures = 0, ambiguous = 0, ambiguous_covered = 0;
   for (int seed = 0; seed < kTrials; ++seed) {
     InstanceOptions opt;
     opt.num_measurements = 5;
@@ -514,30 +531,66 @@ TEST(EstimatorTest, CovarianceIsConsistentInThePapersSetting) {
     opt.max_step = 6.0;
     const Instance inst = GenerateInstance(opt, 5000 + seed);
     const EstimateResult r = Estimate(ProblemOf(inst));
-    if (!r.status.ok() || !r.has_covariance) {
+    if (!HasPose(r) || !r.has_covariance) {
       ++failures;
       continue;
     }
     EXPECT_TRUE(IsSymmetricPositiveDefinite(r.covariance))
         << "seed " << 5000 + seed << "\n"
         << r.covariance;
-    nees.push_back(Nees(r, inst.truth));
+    all.push_back(Nees(r, inst.truth));
+    if (r.status.ok()) {
+      EXPECT_EQ(r.minima.size(), 1u);
+      ok.push_back(all.back());
+      continue;
+    }
+    // Ambiguous: every minimum has its own covariance; the truth should be
+    // in the 3-sigma region (chi2_3 at 0.9973) of one of them.
+    ++ambiguous;
+    EXPECT_GE(r.minima.size(), 2u);
+    bool covered = false;
+    for (size_t k = 0; k < r.minima.size(); ++k) {
+      const EstimateMinimum& m = r.minima[k];
+      ASSERT_TRUE(m.has_covariance) << "seed " << 5000 + seed;
+      EXPECT_TRUE(IsSymmetricPositiveDefinite(m.covariance));
+      if (k > 0) {
+        EXPECT_GE(m.cost, r.minima[k - 1].cost);
+      }
+      covered = covered || Nees(m.pose, m.covariance, inst.truth) < 14.16;
+    }
+    ambiguous_covered += covered;
   }
-  std::vector<double> sorted = nees;
-  std::sort(sorted.begin(), sorted.end());
-  const double median = sorted[sorted.size() / 2];
-  const double inside = std::count_if(nees.begin(), nees.end(),
-                                      [](double v) { return v < 7.81; }) /
-                        static_cast<double>(nees.size());
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  auto fraction = [](const std::vector<double>& v, auto predicate) {
+    return std::count_if(v.begin(), v.end(), predicate) /
+           static_cast<double>(v.size());
+  };
+  auto inside = [](double v) { return v < 7.81; };
+  auto wild = [](double v) { return v > 100.0; };
   std::printf(
-      "[ nees ] paper setting: %d trials, %d without an estimate; NEES median "
-      "%.3f, inside 7.81: %.1f%%\n",
-      kTrials, failures, median, 100.0 * inside);
+      "[ nees ] paper setting: %d trials, %d without an estimate, %d "
+      "ambiguous (truth within 3 sigma of a listed minimum in %d)\n"
+      "[ nees ] every answer: median %.3f, inside 7.81: %.1f%%\n"
+      "[ nees ] ok answers: %zu, median %.3f, inside 7.81: %.1f%%, above 100: "
+      "%.2f%%\n",
+      kTrials, failures, ambiguous, ambiguous_covered, median(all),
+      100.0 * fraction(all, inside), ok.size(), median(ok),
+      100.0 * fraction(ok, inside), 100.0 * fraction(ok, wild));
+  // Issue 3: the answer's covariance over every trial.
   EXPECT_LE(failures, kTrials / 200);
-  EXPECT_GE(nees.size(), 500u);
-  EXPECT_GE(median, 1.9);
-  EXPECT_LE(median, 2.9);
-  EXPECT_GE(inside, 0.88);
+  EXPECT_GE(all.size(), 500u);
+  EXPECT_GE(median(all), 1.9);
+  EXPECT_LE(median(all), 2.9);
+  EXPECT_GE(fraction(all, inside), 0.88);
+  // Issue 5: with ambiguity reported, the ok answers are consistent and
+  // almost never wildly wrong; ambiguity is flagged in a few per cent.
+  EXPECT_GE(fraction(ok, inside), 0.92);
+  EXPECT_LT(fraction(ok, wild), 0.005);
+  EXPECT_LE(ambiguous, kTrials / 10);
+  EXPECT_GE(ambiguous_covered, 0.95 * ambiguous);
 }
 
 // ---------------------------------------------------------------------------
@@ -591,10 +644,9 @@ Eigen::Vector3d WeakestDirection(const EstimationProblem& problem,
 }
 
 // The input does not determine the pose: a failure status, no covariance.
-// The status is kUnobservable, or kSolverFailure when SD-WLS already fails
-// and says the geometry is degenerate. A message naming the lost direction
-// must name the right one. Run from the SD-WLS initializer and, for
-// noise-free input, from a given start next to the truth (which skips
+// The status is kUnobservable (never a solver failure). A message naming the
+// lost direction must name the right one. Run from the SD-WLS initializer and,
+// for noise-free input, from a given start next to the truth (which skips
 // SD-WLS, so the information-matrix check decides).
 void ExpectUnobservable(const EstimationProblem& problem, const Pose2& truth,
                         bool noisy, Lost lost, const std::string& name,
@@ -628,13 +680,13 @@ void ExpectUnobservable(const EstimationProblem& problem, const Pose2& truth,
                      ? " (information: combination)"
                  : message.find("coincide") != std::string::npos
                      ? " (pre-check: rotation)"
+                 : message.find("distinct pairs") != std::string::npos
+                     ? " (pre-check: places)"
+                 : message.find("rigid formation (u_i") != std::string::npos
+                     ? " (pre-check: rigid formation)"
                      : " (other)";
         }
         ++(*tally)[name + (given ? ", given start" : ", SD-WLS start")][key];
-      }
-      if (!given && r.status.code() == StatusCode::kSolverFailure) {
-        EXPECT_NE(message.find("degenerate"), std::string::npos);
-        continue;
       }
       EXPECT_EQ(r.status.code(), StatusCode::kUnobservable);
       if (lost == Lost::kRotation) {
@@ -778,7 +830,7 @@ TEST(EstimatorTest, UnobservableInputNeverGetsACovariance) {
 // see UnobservableInputNeverGetsACovariance): the observability check is
 // local, at the estimate, and a spurious isolated minimum of (5) looks well
 // conditioned. Run with --gtest_also_run_disabled_tests.
-TEST(EstimatorTest, DISABLED_RigidFormationNeverGetsAConfidentCovariance) {
+TEST(EstimatorTest, RigidFormationNeverGetsAConfidentCovariance) {
   int confident = 0, total = 0;
   std::mt19937_64 rng(17);
   std::normal_distribution<double> normal(0.0, 1.0);

@@ -15,6 +15,9 @@ enum class StatusCode {
   kInvalidArgument,
   // The input is valid but does not determine the full pose.
   kUnobservable,
+  // Several poses explain the input almost equally well (the result lists
+  // them, best first); the single best pose is not a safe answer.
+  kAmbiguous,
   // A numerical solver failed on valid input.
   kSolverFailure,
   // A broken invariant inside rangepose; please report it.
@@ -36,6 +39,9 @@ class Status {
   }
   static Status Unobservable(std::string message) {
     return Status(StatusCode::kUnobservable, std::move(message));
+  }
+  static Status Ambiguous(std::string message) {
+    return Status(StatusCode::kAmbiguous, std::move(message));
   }
   static Status SolverFailure(std::string message) {
     return Status(StatusCode::kSolverFailure, std::move(message));

@@ -4,7 +4,10 @@
 //   (a) input validation;
 //   (b) pass 1: the globally optimal SD-WLS pose (Sec. IV) with range noise
 //       only (or the linear method, a given pose, or the caller's own
-//       initializer);
+//       initializer); when SD-WLS fails numerically on nearly degenerate
+//       motion, stage "heading_grid" (12 headings, translation by linear
+//       least squares on the squared distances) seeds the refinement
+//       instead, and the refined information matrix decides;
 //   (c) with odometry: each robot's increment covariances are propagated
 //       along its pose chain, the squared-distance residuals are relinearised
 //       at pass 1's answer and SD-WLS is solved again with R'_eff (Sec. VI);
@@ -12,14 +15,18 @@
 //       pose block, plus one pose block per robot per measurement tied by
 //       odometry residuals when odometry is given (first poses held
 //       constant); otherwise the positions are constants. It starts from
-//       every local minimum of the SD-WLS stages (up to 6) and keeps the
+//       every local minimum of the SD-WLS stages (up to 12) and keeps the
 //       lowest cost; with odometry the starts are compared on the first 64
 //       measurements, and the whole problem is then solved from the best,
 //       with the pose blocks initialised by a Kalman smoother (dead
 //       reckoning drifts too far over long chains);
 //   (e) the 3 x 3 marginal covariance of (x, y, theta) from ceres::Covariance.
 // A rank-deficient information matrix gives StatusCode::kUnobservable with the
-// lost direction named, never a confident number.
+// lost direction named, never a confident number; so does a covariance too
+// wide to mean anything (max_standard_deviation) and motion in rigid
+// formation. When another local minimum of (5) cannot be rejected by a
+// likelihood-ratio test, the status is kAmbiguous and `minima` lists every
+// such minimum with its own covariance, best first.
 //
 // Usage:
 //   rangepose::EstimationProblem problem;
@@ -97,6 +104,27 @@ struct EstimatorOptions {
   double relative_pose_tolerance = 1e-5;
   // Marginal covariance of the relative pose. Default true.
   bool compute_covariance = true;
+  // Ambiguity. Another local minimum k of (5) is reported (status
+  // kAmbiguous) when 2 (J_k - J_best) < chi2_3^-1(ambiguity_probability):
+  // a likelihood-ratio test at that level cannot tell it from the best
+  // (2 dJ is ~chi-square with 3 dof when k holds the truth). Minima inside
+  // the best one's 3-sigma region (Mahalanobis^2 < 14.16) are the same
+  // answer and are not reported. 0 switches the check off. Default 0.99
+  // (2 dJ < 11.34).
+  double ambiguity_probability = 0.99;
+  // Unobservable when the marginal covariance is wider than this along any
+  // direction: the largest standard deviation of (x / L, y / L, theta) with
+  // L the ranges' RMS, i.e. heading in radians and translation in range
+  // units. Beyond it the linearised covariance no longer describes the
+  // uncertainty (3 sigma spans more than +-86 degrees). inf switches it
+  // off. Default 0.5.
+  double max_standard_deviation = 0.5;
+  // Unobservable when both robots moved in rigid formation: the best 2-D
+  // rigid fit u_i ~ R v_i + t leaves an RMS residual below this many range
+  // sigmas (RMS). The ranges are then all the same function of one bearing,
+  // which they do not determine (and the polynomial system (13)
+  // degenerates). 0 switches it off. Default 1.0.
+  double rigid_formation_sigmas = 1.0;
   // Passed to ceres::Solve; defaults: DENSE_QR (left at DENSE_QR, it becomes
   // SPARSE_NORMAL_CHOLESKY for problems with odometry and more than 50
   // measurements), initial trust region radius 1e12 (Gauss-Newton steps
@@ -109,12 +137,20 @@ struct EstimatorOptions {
 };
 
 struct EstimateStage {
-  std::string name;  // "sdwls", "linear", "given", "custom",
-                     // "sdwls_relinearized", "refine"
+  std::string name;  // "sdwls" (or "heading_grid"), "linear", "given",
+                     // "custom", "sdwls_relinearized", "refine"
   Pose2 pose;
   double cost = 0.0;  // the stage's own cost: (13) for SD-WLS, (5) for refine
   std::vector<SdWlsStationaryPoint> candidates;  // SD-WLS stages only
   double seconds = 0.0;
+};
+
+// One local minimum of the refined cost (5).
+struct EstimateMinimum {
+  Pose2 pose;
+  double cost = 0.0;  // (5): 1/2 sum of squared whitened residuals
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
 };
 
 struct EstimateResult {
@@ -131,6 +167,10 @@ struct EstimateResult {
   // Eigenvalues of the marginal information matrix (ascending), when it was
   // computed; the basis of the observability check.
   Eigen::Vector3d information_eigenvalues = Eigen::Vector3d::Zero();
+  // The refined local minima that explain the data (see
+  // ambiguity_probability), best first; minima[0] is the answer. One entry
+  // when the status is ok, two or more when it is kAmbiguous.
+  std::vector<EstimateMinimum> minima;
 };
 
 EstimateResult Estimate(const EstimationProblem& problem,
