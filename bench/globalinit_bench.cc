@@ -1,6 +1,8 @@
 // Timings of the SD-WLS solver (Trawny & Roumeliotis, ICRA 2010, Sec. IV),
-// the linear 5-distance baseline, and the floor set by a 28 x 28 real
-// eigenvalue problem (the action matrix has 28 eigenvalues, Prop. 1).
+// the linear 5-distance baseline, the floor set by a 28 x 28 real
+// eigenvalue problem (the action matrix has 28 eigenvalues, Prop. 1), the
+// three-range minimal solver and the outlier rejection stage (RANSAC over
+// minimal solutions, Sec. V, footnote 2).
 // Instances are generated outside the timed loop; each iteration takes the
 // next of a few pre-generated ones so no single instance is cached.
 #include <benchmark/benchmark.h>
@@ -10,9 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "globalinit/outlier_instances.h"
 #include "globalinit/test_instances.h"
 #include "rangepose/globalinit/linear_five_distance.h"
+#include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/globalinit/sdwls_solver.h"
+#include "rangepose/globalinit/three_range_solver.h"
 
 namespace rangepose {
 namespace {
@@ -125,6 +130,81 @@ void BM_Eigen28x28RealEigenvalues(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Eigen28x28RealEigenvalues)->Unit(benchmark::kMicrosecond);
+
+// The minimal solver on noisy triples of the paper's setting (sigma = 0.05
+// m); real_solutions counts the poses returned per call (2, 4 or 6).
+void BM_ThreeRangeSolver(benchmark::State& state) {
+  constexpr int kTriples = 64;
+  std::vector<testing::Instance> instances = MakeInstances(3, false, kTriples);
+  std::vector<Pose2> poses;
+  size_t k = 0;
+  double real_solutions = 0.0;
+  for (auto _ : state) {
+    const std::vector<RangeMeasurement>& ms = instances[k].measurements;
+    const Status s = SolveThreeRanges(ms[0], ms[1], ms[2], &poses);
+    benchmark::DoNotOptimize(poses.data());
+    if (!s.ok()) {
+      state.SkipWithError(s.ToString().c_str());
+      break;
+    }
+    real_solutions += poses.size();
+    k = (k + 1) % instances.size();
+  }
+  state.counters["real_solutions"] =
+      benchmark::Counter(real_solutions, benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_ThreeRangeSolver)->Unit(benchmark::kMicrosecond);
+
+// The outlier rejection stage with 20 % of the ranges NLOS (+0.5..+3 m),
+// default options (SD-WLS refits), and with Gauss-Newton refits.
+void RunRejectOutliers(benchmark::State& state, OutlierRefit refit) {
+  const int n = static_cast<int>(state.range(0));
+  std::vector<testing::Instance> instances =
+      MakeInstances(n, false, kNumInstances);
+  testing::NlosOptions nlos;
+  nlos.fraction = 0.2;
+  for (size_t k = 0; k < instances.size(); ++k) {
+    testing::AddNlosOutliers(&instances[k].measurements, nlos, 1000 + k);
+  }
+  OutlierRejectionOptions options;
+  options.refit = refit;
+  size_t k = 0;
+  double hypotheses = 0.0, refits = 0.0;
+  for (auto _ : state) {
+    OutlierRejectionResult result =
+        RejectOutliers(instances[k].measurements, options);
+    benchmark::DoNotOptimize(result);
+    if (!result.status.ok()) {
+      state.SkipWithError(result.status.ToString().c_str());
+      break;
+    }
+    hypotheses += result.hypotheses_tried;
+    refits += result.refits;
+    k = (k + 1) % instances.size();
+  }
+  state.counters["hypotheses"] =
+      benchmark::Counter(hypotheses, benchmark::Counter::kAvgIterations);
+  state.counters["refits"] =
+      benchmark::Counter(refits, benchmark::Counter::kAvgIterations);
+}
+
+void BM_RejectOutliers(benchmark::State& state) {
+  RunRejectOutliers(state, OutlierRefit::kSdWls);
+}
+BENCHMARK(BM_RejectOutliers)
+    ->Arg(20)
+    ->Arg(50)
+    ->Arg(200)
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_RejectOutliersGaussNewton(benchmark::State& state) {
+  RunRejectOutliers(state, OutlierRefit::kGaussNewton);
+}
+BENCHMARK(BM_RejectOutliersGaussNewton)
+    ->Arg(20)
+    ->Arg(50)
+    ->Arg(200)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace rangepose

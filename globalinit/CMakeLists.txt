@@ -8,6 +8,8 @@ add_library(rangepose_globalinit
   src/linear_five_distance.cc
   src/odometry.cc
   src/squared_residual_covariance.cc
+  src/three_range_solver.cc
+  src/outlier_rejection.cc
 )
 add_library(rangepose::globalinit ALIAS rangepose_globalinit)
 set_target_properties(rangepose_globalinit PROPERTIES EXPORT_NAME globalinit)
