@@ -466,6 +466,10 @@ double PolishWls(const std::vector<RangeMeasurement>& ms,
 // First window of the refinement with odometry (see Refine).
 constexpr int kFirstWindow = 64;
 
+// Initial Dogleg trust region radius of the whole problem with odometry (in
+// Ceres' Jacobian-scaled step units; see SolveWindow).
+constexpr double kFullProblemTrustRegionRadius = 100.0;
+
 // Initial values of the pose blocks from the current size up to `count`:
 // the last one composed with the odometry increments (dead reckoning); the
 // first pose is the odometry's own (exact).
@@ -507,6 +511,26 @@ Status SolveWindow(const EstimationProblem& input,
   if (input.has_odometry &&
       solver_options.linear_solver_type == ceres::DENSE_QR && count > 50) {
     solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  }
+  // The whole problem after the first window: left at the default
+  // Levenberg-Marquardt from radius 1e12, the first Gauss-Newton steps from
+  // the smoothed chains overshoot, the radius collapses (to ~1e6, damping the
+  // weak directions of the far pose blocks) and then grows by only a few
+  // percent per step, so the solve crawls and the relative pose is stopped
+  // short of the optimum (up to a few percent of its standard deviation).
+  // Dogleg bounds the step instead of damping it, and an unsuccessful step
+  // costs only a residual evaluation (the factorisation is reused); from
+  // radius 100 it stops closer to the optimum in fewer iterations (on the
+  // benchmark's simulations: N = 1000 at the optimum, N = 10000 within 1% of
+  // a standard deviation, with about half the iterations).
+  if (input.has_odometry && count > kFirstWindow &&
+      count == static_cast<int>(input.measurements.size()) &&
+      solver_options.trust_region_strategy_type == ceres::LEVENBERG_MARQUARDT &&
+      solver_options.initial_trust_region_radius ==
+          EstimatorOptions::DefaultSolverOptions()
+              .initial_trust_region_radius) {
+    solver_options.trust_region_strategy_type = ceres::DOGLEG;
+    solver_options.initial_trust_region_radius = kFullProblemTrustRegionRadius;
   }
   RelativePoseConvergence convergence(out->blocks->relative,
                                       LengthScale(input.measurements),
@@ -960,7 +984,61 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
   stage.seconds = SecondsSince(start);
   result->stages.push_back(stage);
 }
+bool IsDiagonal(const Eigen::MatrixXd& R) {
+  return (R - Eigen::MatrixXd(R.diagonal().asDiagonal()))
+             .cwiseAbs()
+             .maxCoeff() == 0.0;
+}
+
+// Outlier rejection, then the pipeline on the inliers (see
+// EstimatorOptions::outlier_rejection). Input already validated.
+EstimateResult EstimateWithOutlierRejection(const EstimationProblem& problem,
+                                            const EstimatorOptions& options) {
+  const auto start = Clock::now();
+  std::vector<RangeMeasurement> ms = problem.measurements;
+  if (problem.has_range_covariance) {
+    for (size_t i = 0; i < ms.size(); ++i) {
+      const Eigen::Index k = static_cast<Eigen::Index>(i);
+      ms[i].sigma = std::sqrt(problem.range_covariance(k, k));
+    }
+  }
+  const OutlierRejectionResult rejection =
+      RejectOutliers(ms, options.outlier_rejection);
+  EstimateResult result;
+  if (!rejection.status.ok()) {
+    result.status = Status(rejection.status.code(),
+                           "outlier rejection: " + rejection.status.message());
+    return result;
+  }
+  EstimateStage stage;
+  stage.name = "outlier_rejection";
+  stage.pose = rejection.pose;
+  for (int i : rejection.inliers) {
+    const double r = rejection.whitened_residuals[i];
+    stage.cost += 0.5 * r * r;
+  }
+  stage.seconds = SecondsSince(start);
+
+  EstimationProblem inliers;
+  for (int i : rejection.inliers) inliers.measurements.push_back(ms[i]);
+  EstimatorOptions inner = options;
+  inner.outlier_rejection.enabled = false;
+  if (!rejection.outliers.empty() && inner.loss == RobustLossType::kNone) {
+    inner.loss = RobustLossType::kHuber;
+  }
+  result = Estimate(rejection.outliers.empty() ? problem : inliers, inner);
+  result.stages.insert(result.stages.begin(), stage);
+  result.outliers = rejection.outliers;
+  return result;
+}
+
 }  // namespace
+
+OutlierRejectionOptions EstimatorOptions::DefaultOutlierRejection() {
+  OutlierRejectionOptions o;
+  o.refit = OutlierRefit::kGaussNewton;
+  return o;
+}
 
 ceres::Solver::Options EstimatorOptions::DefaultSolverOptions() {
   ceres::Solver::Options o;
@@ -1012,6 +1090,10 @@ bool EstimatorOptions::IsValid(std::string* error) const {
   }
   std::string sdwls_error;
   if (!sdwls.IsValid(&sdwls_error)) return fail("sdwls: " + sdwls_error);
+  std::string rejection_error;
+  if (!outlier_rejection.IsValid(&rejection_error)) {
+    return fail("outlier_rejection: " + rejection_error);
+  }
   std::string ceres_error;
   if (!solver_options.IsValid(&ceres_error)) {
     return fail("solver_options: " + ceres_error);
@@ -1045,15 +1127,19 @@ EstimateResult Estimate(const EstimationProblem& problem,
   }
   if (result.status.ok()) result.status = CheckRigidFormation(problem, options);
   if (!result.status.ok()) return result;
+  const size_t n = problem.measurements.size();
+  const OutlierRejectionOptions& rejection = options.outlier_rejection;
+  if (rejection.enabled && !problem.has_odometry &&
+      n >= static_cast<size_t>(rejection.min_measurements) &&
+      (!problem.has_range_covariance || IsDiagonal(problem.range_covariance))) {
+    return EstimateWithOutlierRejection(problem, options);
+  }
   if (problem.has_range_covariance && options.loss != RobustLossType::kNone) {
     // A robust loss acts on single ranges. A diagonal covariance is the
     // same as sigmas; correlated ranges are whitened together, and a loss on
     // their joint residual would not down-weight any one range.
     const Eigen::MatrixXd& R = problem.range_covariance;
-    const bool diagonal = (R - Eigen::MatrixXd(R.diagonal().asDiagonal()))
-                              .cwiseAbs()
-                              .maxCoeff() == 0.0;
-    if (!diagonal) {
+    if (!IsDiagonal(R)) {
       result.status = Status::InvalidArgument(
           "a robust loss needs independent ranges: range_covariance has "
           "off-diagonal entries (correlated ranges are whitened together, so "

@@ -5,12 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <random>
 #include <vector>
 
+#include "globalinit/outlier_instances.h"
 #include "globalinit/test_instances.h"
 #include "rangepose/solvers/estimator.h"
 
@@ -236,6 +238,77 @@ TEST(EstimatorDegeneracyTest, SmallMotionWithSmallNoiseIsObservable) {
     EXPECT_LT(Mahalanobis2(r.pose, inst.truth, r.covariance), 14.16)
         << "seed " << 8200 + seed;
   }
+}
+
+// N = 20, sigma = 0.05 m, 20% of the ranges with NLOS errors of +0.5 to
+// +3 m: the corrupted ranges are reported, and the answer agrees with the
+// estimate from the clean ranges to within its 3-sigma region.
+TEST(EstimatorOutlierTest,
+     NlosRangesAreRejectedAndTheAnswerMatchesTheCleanOne) {
+  int close = 0, found = 0, corrupted_total = 0, false_rejections = 0;
+  constexpr int kTrials = 100;
+  for (int seed = 0; seed < kTrials; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 20;
+    opt.sigma = 0.05;
+    const Instance inst = GenerateInstance(opt, 9000 + seed);
+    EstimationProblem clean;
+    clean.measurements = inst.measurements;
+    const EstimateResult reference = Estimate(clean);
+    if (!reference.status.ok()) continue;
+    EstimationProblem corrupted = clean;
+    testing::NlosOptions nlos;
+    const std::vector<int> truth_outliers =
+        testing::AddNlosOutliers(&corrupted.measurements, nlos, 9000 + seed);
+    const EstimateResult r = Estimate(corrupted);
+    ASSERT_TRUE(r.status.ok() || r.status.code() == StatusCode::kAmbiguous)
+        << "seed " << 9000 + seed << ": " << r.status.ToString();
+    ASSERT_FALSE(r.stages.empty());
+    EXPECT_EQ(r.stages.front().name, "outlier_rejection");
+    EXPECT_TRUE(std::is_sorted(r.outliers.begin(), r.outliers.end()));
+    for (int i : truth_outliers) {
+      found += std::count(r.outliers.begin(), r.outliers.end(), i) > 0;
+    }
+    for (int i : r.outliers) {
+      false_rejections +=
+          std::count(truth_outliers.begin(), truth_outliers.end(), i) == 0;
+    }
+    corrupted_total += static_cast<int>(truth_outliers.size());
+    close += Mahalanobis2(r.pose, reference.pose, reference.covariance) < 14.16;
+  }
+  std::printf(
+      "[ outliers ] %d trials: %d of %d NLOS ranges rejected, %d clean ones "
+      "rejected, answer within 3 sigma of the clean one in %d\n",
+      kTrials, found, corrupted_total, false_rejections, close);
+  EXPECT_GE(close, 97);
+  EXPECT_GE(found, 0.97 * corrupted_total);
+  EXPECT_LE(false_rejections, 0.02 * kTrials * 16);
+}
+
+// Below min_measurements, with odometry, or when switched off, the stage
+// does not run and nothing is rejected.
+TEST(EstimatorOutlierTest, StageRunsOnlyWhenItApplies) {
+  InstanceOptions opt;
+  opt.num_measurements = 7;
+  const Instance inst = GenerateInstance(opt, 3);
+  EstimationProblem problem;
+  problem.measurements = inst.measurements;
+  problem.measurements[2].range += 2.0;
+  EstimateResult r = Estimate(problem);
+  EXPECT_TRUE(r.outliers.empty());
+  EXPECT_NE(r.stages.front().name, "outlier_rejection");
+  opt.num_measurements = 12;
+  const Instance big = GenerateInstance(opt, 4);
+  problem.measurements = big.measurements;
+  problem.measurements[2].range += 2.0;
+  r = Estimate(problem);
+  ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+  EXPECT_EQ(r.outliers, std::vector<int>{2});
+  EstimatorOptions off;
+  off.outlier_rejection.enabled = false;
+  r = Estimate(problem, off);
+  EXPECT_TRUE(r.outliers.empty());
+  EXPECT_NE(r.stages.front().name, "outlier_rejection");
 }
 
 TEST(EstimatorDegeneracyTest, OptionsAreValidated) {

@@ -352,7 +352,13 @@ TEST(EstimatorTest, NoiseFreeRecoversTruthWithZeroCost) {
         << "seed " << 100 + seed;
     EXPECT_LT(HeadingError(r.pose, inst.truth), 1e-8) << "seed " << 100 + seed;
     EXPECT_LT(r.cost, 1e-16) << "seed " << 100 + seed;
-    EXPECT_EQ(StageNames(r), (std::vector<std::string>{"sdwls", "refine"}));
+    // Outlier rejection runs from 8 independent ranges, and finds none here.
+    const bool rejection = opt.num_measurements >= 8 && !inst.full_covariance;
+    EXPECT_EQ(StageNames(r),
+              rejection ? (std::vector<std::string>{"outlier_rejection",
+                                                    "sdwls", "refine"})
+                        : (std::vector<std::string>{"sdwls", "refine"}));
+    EXPECT_TRUE(r.outliers.empty());
     ASSERT_TRUE(r.has_covariance);
     EXPECT_TRUE(IsSymmetricPositiveDefinite(r.covariance)) << r.covariance;
     EXPECT_LT(RelativeDifference(r.covariance,
@@ -419,7 +425,10 @@ TEST(EstimatorTest, CovarianceMatchesFiniteDifferenceInformation) {
     opt.geometry = seed % 5 == 0 ? Geometry::kWide : Geometry::kRandomWalk;
     const Instance inst = GenerateInstance(opt, 3000 + seed);
     const EstimationProblem problem = ProblemOf(inst);
-    const EstimateResult r = Estimate(problem);
+    // The covariance of (5) over all ranges: no outlier rejection.
+    EstimatorOptions options;
+    options.outlier_rejection.enabled = false;
+    const EstimateResult r = Estimate(problem, options);
     ASSERT_TRUE(HasPose(r))
         << "seed " << 3000 + seed << ": " << r.status.ToString();
     ASSERT_TRUE(r.has_covariance);

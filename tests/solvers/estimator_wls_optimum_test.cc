@@ -24,6 +24,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <string>
@@ -383,8 +384,15 @@ void CheckInstance(const Instance& inst, uint64_t seed, bool report_missed,
     problem.has_range_covariance = true;
     problem.range_covariance = inst.range_covariance;
   }
-  const EstimateResult r = Estimate(problem);
-  if (!r.status.ok()) {
+  // The claim is about (5) over all the ranges: outlier rejection (which
+  // drops a clean range now and then, by design) is off, and so is the
+  // refusal of weakly determined poses (the optimum is still the optimum).
+  // An ambiguous result still has its best minimum first.
+  EstimatorOptions options;
+  options.outlier_rejection.enabled = false;
+  options.max_standard_deviation = std::numeric_limits<double>::infinity();
+  const EstimateResult r = Estimate(problem, options);
+  if (!r.status.ok() && r.status.code() != StatusCode::kAmbiguous) {
     ++tally->estimate_errors;
     ADD_FAILURE() << "seed " << seed << ": " << r.status.ToString();
     return;

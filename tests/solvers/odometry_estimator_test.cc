@@ -47,6 +47,12 @@ double Nees(const EstimateResult& r, const Pose2& truth) {
   return e.dot(r.covariance.ldlt().solve(e));
 }
 
+// Ok, or ambiguous with the answer first among the minima (issue 3's
+// figures are over every answer).
+bool HasPose(const EstimateResult& r) {
+  return r.status.ok() || r.status.code() == StatusCode::kAmbiguous;
+}
+
 TEST(OdometryEstimatorTest, ConsistentAndNoWorseThanIgnoringOdometry) {
   std::vector<double> nees, nees_ignored, error, error_ignored;
   int relinearized = 0;
@@ -56,7 +62,7 @@ TEST(OdometryEstimatorTest, ConsistentAndNoWorseThanIgnoringOdometry) {
     EstimationProblem ignored = trial.problem;
     ignored.has_odometry = false;
     const EstimateResult without = Estimate(ignored);
-    if (!with.status.ok() || !without.status.ok() || !with.has_covariance ||
+    if (!HasPose(with) || !HasPose(without) || !with.has_covariance ||
         !without.has_covariance) {
       continue;
     }

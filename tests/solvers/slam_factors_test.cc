@@ -23,7 +23,10 @@ TEST(SlamFactorsTest, CallersProblemMatchesEstimate) {
     EstimationProblem input;
     input.measurements = inst.measurements;
     const EstimateResult reference = Estimate(input);
-    ASSERT_TRUE(reference.status.ok());
+    // Ambiguous results still give the best minimum as the answer.
+    ASSERT_TRUE(reference.status.ok() ||
+                reference.status.code() == StatusCode::kAmbiguous)
+        << reference.status.ToString();
 
     // The caller's graph: constant robot poses at the measured positions.
     ceres::Problem problem;

@@ -42,6 +42,7 @@
 #include <string>
 #include <vector>
 
+#include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/status.h"
 #include "rangepose/globalinit/types.h"
@@ -79,6 +80,19 @@ enum class InitializerType { kSdWls, kLinear, kGiven, kCustom };
 enum class RobustLossType { kNone, kHuber, kCauchy };
 
 struct EstimatorOptions {
+  // Gross range outliers (e.g. NLOS) are rejected before pass 1: RANSAC
+  // over minimal 3-range solutions scored against the range noise
+  // (globalinit/outlier_rejection.h, defaults there: on from 8
+  // measurements, inliers within 3.29 sigma). The rest of the pipeline runs
+  // on the inliers; when any range was rejected the refinement also uses a
+  // robust loss (Huber at loss_scale unless `loss` names one). Runs only
+  // with independent ranges (sigmas or a diagonal range_covariance) and
+  // without odometry (the chained positions' own uncertainty is not yet
+  // folded into the test); otherwise it is skipped. The default differs
+  // from OutlierRejectionOptions' own in one field: refit = kGaussNewton
+  // (SD-WLS runs on the inliers right after, so its refit would be spent
+  // twice; same classification at a third of the time).
+  OutlierRejectionOptions outlier_rejection = DefaultOutlierRejection();
   // Pass 1. Default kSdWls (the global optimum of (13)).
   InitializerType initializer = InitializerType::kSdWls;
   Pose2 initial_pose;  // used with kGiven.
@@ -128,17 +142,21 @@ struct EstimatorOptions {
   // Passed to ceres::Solve; defaults: DENSE_QR (left at DENSE_QR, it becomes
   // SPARSE_NORMAL_CHOLESKY for problems with odometry and more than 50
   // measurements), initial trust region radius 1e12 (Gauss-Newton steps
-  // first), function/gradient/parameter tolerances 1e-12, 100 iterations,
+  // first; left at Levenberg-Marquardt with that radius, the whole problem
+  // with odometry after the first window is solved with Dogleg from radius
+  // 100), function/gradient/parameter tolerances 1e-12, 100 iterations,
   // one thread, silent.
   ceres::Solver::Options solver_options = DefaultSolverOptions();
 
   static ceres::Solver::Options DefaultSolverOptions();
+  static OutlierRejectionOptions DefaultOutlierRejection();
   bool IsValid(std::string* error) const;
 };
 
 struct EstimateStage {
-  std::string name;  // "sdwls" (or "heading_grid"), "linear", "given",
-                     // "custom", "sdwls_relinearized", "refine"
+  std::string name;  // "outlier_rejection" (when it ran), "sdwls" (or
+                     // "heading_grid"), "linear", "given", "custom",
+                     // "sdwls_relinearized", "refine"
   Pose2 pose;
   double cost = 0.0;  // the stage's own cost: (13) for SD-WLS, (5) for refine
   std::vector<SdWlsStationaryPoint> candidates;  // SD-WLS stages only
@@ -171,6 +189,9 @@ struct EstimateResult {
   // ambiguity_probability), best first; minima[0] is the answer. One entry
   // when the status is ok, two or more when it is kAmbiguous.
   std::vector<EstimateMinimum> minima;
+  // Indices (into the input measurements, ascending) of the ranges rejected
+  // as outliers; the answer uses the others.
+  std::vector<int> outliers;
 };
 
 EstimateResult Estimate(const EstimationProblem& problem,
