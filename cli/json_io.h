@@ -16,8 +16,17 @@
 //     parsed but not used).
 //   - "odomK_cov" needs "poseK" on this and on the previous measurement; it
 //     is rejected on the first measurement (there is no previous pose).
-//     It must be finite, symmetric and positive semi-definite.
+//     It must be finite, symmetric and positive semi-definite, with
+//     variances of 0 or within [kMinLength^2, kMaxLength^2] (validation.h).
+//   - Lengths and (range) variances outside validation.h's kMinLength ..
+//     kMaxLength (1e-15 .. 1e15 m) are rejected (ValidateMeasurements).
 //   - Unknown and duplicate fields are rejected, so a typo cannot be ignored.
+//   - Ill-formed UTF-8 is rejected with its byte offset; nesting deeper than
+//     the format needs, a measurement with more values than its fields can
+//     hold, and a range_covariance larger than kMaxRangeCovarianceSize are
+//     rejected as soon as they are seen. The document is read in one pass
+//     without building it in memory, so the memory needed is about that of
+//     the Problem (N measurements) plus the text.
 //
 // Nothing here throws or aborts: every failure is a Status whose message
 // names the field and the 0-based measurement index, e.g.
@@ -81,6 +90,12 @@ namespace cli {
 
 // Inputs larger than this (256 MiB) are rejected.
 constexpr std::size_t kMaxInputBytes = std::size_t{256} << 20;
+
+// A "range_covariance" with more rows or columns than this is rejected: it is
+// dense, and the solvers' work with it grows as N^3 (a few seconds at
+// N = 2000; the 256 MiB input limit alone would allow N = 11000, tens of
+// minutes). Independent ranges ("sigma") have no such limit.
+constexpr std::size_t kMaxRangeCovarianceSize = 2000;
 
 // Optional per-measurement odometry (Sec. VI); all flags false by default.
 struct MeasurementOdometry {

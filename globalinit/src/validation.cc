@@ -3,7 +3,8 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <sstream>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 namespace rangepose {
@@ -13,11 +14,27 @@ std::string Field(size_t i, const char* name) {
   return "measurements[" + std::to_string(i) + "]." + name;
 }
 
+// The shortest of %.15g, %.16g, %.17g that reads back as `value`.
 std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
+  char buffer[32];
+  for (int precision = 15; precision <= 17; ++precision) {
+    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
+    if (std::strtod(buffer, nullptr) == value) break;
+  }
+  return buffer;
+}
+
+std::string Num(const Eigen::Vector2d& v) {
+  return "[" + Num(v.x()) + ", " + Num(v.y()) + "]";
+}
+
+std::string Entry(int i, int j) {
+  return "range_covariance[" + std::to_string(i) + "][" + std::to_string(j) +
+         "]";
+}
+
+bool InRange(double value, double lo, double hi) {
+  return value >= lo && value <= hi;
 }
 
 }  // namespace
@@ -26,35 +43,53 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
                             int min_measurements, bool check_sigma) {
   if (static_cast<int>(measurements.size()) < min_measurements) {
     return Status::InvalidArgument(
-        "got " + std::to_string(measurements.size()) +
+        "measurements: got " + std::to_string(measurements.size()) +
         " measurements, need at least " + std::to_string(min_measurements) +
         " (3 determine the pose up to a finite set, more make it unique)");
   }
+  const std::string bounds =
+      "between " + Num(kMinLength) + " and " + Num(kMaxLength) + " m (got ";
+  const std::string units =
+      "): the solvers square it and divide by it, so such a value would "
+      "overflow or underflow; check the units (metres)";
   for (size_t i = 0; i < measurements.size(); ++i) {
     const RangeMeasurement& m = measurements[i];
-    if (!m.u.allFinite()) {
-      return Status::InvalidArgument(
-          Field(i, "u") +
-          " is not finite: give robot 1's position in frame "
-          "{1} in metres");
-    }
-    if (!m.v.allFinite()) {
-      return Status::InvalidArgument(
-          Field(i, "v") +
-          " is not finite: give robot 2's position in frame "
-          "{2} in metres");
+    for (int k = 1; k <= 2; ++k) {
+      const Eigen::Vector2d& p = k == 1 ? m.u : m.v;
+      const char* name = k == 1 ? "u" : "v";
+      const std::string what = k == 1 ? "robot 1's position in frame {1}"
+                                      : "robot 2's position in frame {2}";
+      if (!p.allFinite()) {
+        return Status::InvalidArgument(Field(i, name) +
+                                       ": must be finite (got " + Num(p) +
+                                       "): give " + what + " in metres");
+      }
+      if (p.cwiseAbs().maxCoeff() > kMaxLength) {
+        return Status::InvalidArgument(
+            Field(i, name) + ": each coordinate must be at most " +
+            Num(kMaxLength) + " m in magnitude (got " + Num(p) + "): " + what +
+            "; check the units (metres)");
+      }
     }
     if (!std::isfinite(m.range) || !(m.range > 0.0)) {
       return Status::InvalidArgument(
-          Field(i, "range") + " = " + Num(m.range) +
-          ": must be finite and > 0 (measured distance in metres); drop "
-          "invalid sensor readings before calling");
+          Field(i, "range") + ": must be finite and > 0 (got " + Num(m.range) +
+          "): the measured distance in metres; drop invalid sensor readings "
+          "before calling");
     }
-    if (check_sigma && (!std::isfinite(m.sigma) || !(m.sigma > 0.0))) {
+    if (!InRange(m.range, kMinLength, kMaxLength)) {
+      return Status::InvalidArgument(Field(i, "range") + ": must be " + bounds +
+                                     Num(m.range) + units);
+    }
+    if (!check_sigma) continue;
+    if (!std::isfinite(m.sigma) || !(m.sigma > 0.0)) {
       return Status::InvalidArgument(
-          Field(i, "sigma") + " = " + Num(m.sigma) +
-          ": must be finite and > 0 (standard deviation of the range noise "
-          "in metres)");
+          Field(i, "sigma") + ": must be finite and > 0 (got " + Num(m.sigma) +
+          "): the standard deviation of the range noise in metres");
+    }
+    if (!InRange(m.sigma, kMinLength, kMaxLength)) {
+      return Status::InvalidArgument(Field(i, "sigma") + ": must be " + bounds +
+                                     Num(m.sigma) + units);
     }
   }
   return Status::Ok();
@@ -70,10 +105,22 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       if (!std::isfinite(covariance(i, j))) {
-        return Status::InvalidArgument("range_covariance[" + std::to_string(i) +
-                                       "][" + std::to_string(j) +
-                                       "] is not finite");
+        return Status::InvalidArgument(Entry(i, j) + " is not finite (got " +
+                                       Num(covariance(i, j)) + ")");
       }
+    }
+  }
+  const double min_variance = kMinLength * kMinLength;
+  const double max_variance = kMaxLength * kMaxLength;
+  for (int i = 0; i < n; ++i) {
+    // Variances <= 0 are reported as "not positive definite" below.
+    const double variance = covariance(i, i);
+    if (variance > 0.0 && !InRange(variance, min_variance, max_variance)) {
+      return Status::InvalidArgument(
+          Entry(i, i) + ": a variance must be between " + Num(min_variance) +
+          " and " + Num(max_variance) + " m^2 (got " + Num(variance) +
+          "): such a value would overflow or underflow the weights; check "
+          "the units (m^2)");
     }
   }
   const double scale = covariance.cwiseAbs().maxCoeff();

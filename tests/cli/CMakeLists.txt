@@ -1,6 +1,7 @@
 # Tests of the JSON reader/writer (json_io_test), of the bridge to
-# rangepose::Estimate (estimate_io_test) and of the built rangepose
-# executable (rangepose_cli_test, which runs it with std::system).
+# rangepose::Estimate (estimate_io_test), of the built rangepose
+# executable (rangepose_cli_test, which runs it with std::system), and of bad,
+# extreme and adversarial input through all three (bad_input_test).
 set(_examples_dir ${PROJECT_SOURCE_DIR}/examples/data)
 
 rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/json_io_test.cc
@@ -19,3 +20,9 @@ target_compile_definitions(rangepose_cli_test PRIVATE
   RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>"
   RANGEPOSE_EXAMPLES_DIR="${_examples_dir}")
 add_dependencies(rangepose_cli_test rangepose_cli)
+
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.cc
+  rangepose_cli_estimate nlohmann_json::nlohmann_json)
+target_compile_definitions(bad_input_test PRIVATE
+  RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>")
+add_dependencies(bad_input_test rangepose_cli)

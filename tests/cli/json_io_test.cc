@@ -290,12 +290,12 @@ TEST(ParseProblemJson, RejectsNumbersThatOverflowADouble) {
   text = Base().dump();
   text.replace(text.find("1.070564"), 8, "1e-400");
   ExpectError(text, {"measurements[3].range", "must be finite and > 0"});
-  // The largest double is fine.
+  // The largest double is read, and refused as a length the solvers cannot
+  // square (validation's kMaxLength).
   text = Base().dump();
   text.replace(text.find("1.070564"), 8, "1.7976931348623157e308");
-  Problem problem;
-  EXPECT_TRUE(ParseProblemJson(text, &problem).ok());
-  EXPECT_EQ(problem.measurements[3].range, 1.7976931348623157e308);
+  ExpectError(text, {"measurements[3].range", "between 1e-15 and 1e+15 m",
+                     "1.7976931348623157e+308", "check the units"});
 }
 
 TEST(ParseProblemJson, RejectsWrongTypesAndNulls) {
@@ -473,7 +473,9 @@ TEST(ParseProblemJson, RejectsDeepNestingAndHugeInput) {
   std::string deep = "{\"measurements\": ";
   deep += std::string(100000, '[') + std::string(100000, ']') + "}";
   ExpectError(deep, {"nested deeper than"});
-  ExpectError(std::string(200000, '['), {"nested deeper than"});
+  ExpectError(std::string(200000, '['), {"top level", "got array"});
+  ExpectError("{\"measurements\": [{\"u\": " + std::string(100000, '['),
+              {"nested deeper than"});
 
   const std::string huge(kMaxInputBytes + 1, ' ');
   ExpectError(huge, {"bytes", "256 MiB"});
