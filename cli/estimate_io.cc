@@ -107,6 +107,13 @@ Report EstimateReport(const EstimateResult& result, int num_measurements) {
   report.num_measurements = num_measurements;
   report.has_covariance = result.has_covariance;
   report.covariance = result.covariance;
+  for (const EstimateMinimum& m : result.minima) {
+    report.minima.push_back({m.pose, m.cost, m.has_covariance, m.covariance});
+  }
+  report.outliers = result.outliers;
+  for (const EstimateStage& s : result.stages) {
+    report.has_outliers = report.has_outliers || s.name == "outlier_rejection";
+  }
   for (const EstimateStage& s : result.stages) {
     Stage stage;
     stage.name = s.name;

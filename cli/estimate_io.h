@@ -31,8 +31,9 @@ namespace cli {
 // On failure returns kInvalidArgument and resets *out.
 Status ToEstimationProblem(const Problem& problem, EstimationProblem* out);
 
-// The stages, covariance and status of `result` (ok or unobservable; any
-// other status is copied and ReportJson will refuse it). Per stage:
+// The stages, covariance, minima, outliers and status of `result` (ok,
+// ambiguous or unobservable; any other status is copied and ReportJson will
+// refuse it). Per stage:
 // "seconds"; SD-WLS stages their stationary points as candidates (lowest
 // cost first); "linear" its pose as the single candidate; "refine" no
 // candidates but "termination" (Ceres' termination type, e.g.

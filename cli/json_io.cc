@@ -907,7 +907,8 @@ Status ReportJson(const Report& report, std::string* json) {
   const std::vector<Stage>& stages = report.stages;
   if (stages.empty()) return Status::Internal("no stage to report");
   if (!report.status.ok() &&
-      report.status.code() != StatusCode::kUnobservable) {
+      report.status.code() != StatusCode::kUnobservable &&
+      report.status.code() != StatusCode::kAmbiguous) {
     return Status::Internal(
         std::string("a result with status \"") +
         StatusCodeName(report.status.code()) +
@@ -963,14 +964,30 @@ Status ReportJson(const Report& report, std::string* json) {
     out["num_measurements"] = report.num_measurements;
     out["pose"] = PoseJson(stages.back().pose);
     out["cost"] = stages.back().cost;
-    if (report.has_covariance) {
+    auto matrix = [](const Eigen::Matrix3d& m) {
       ordered_json rows = ordered_json::array();
       for (int r = 0; r < 3; ++r) {
         ordered_json row = ordered_json::array();
-        for (int c = 0; c < 3; ++c) row.push_back(report.covariance(r, c));
+        for (int c = 0; c < 3; ++c) row.push_back(m(r, c));
         rows.push_back(std::move(row));
       }
-      out["covariance"] = std::move(rows);
+      return rows;
+    };
+    if (report.has_covariance) out["covariance"] = matrix(report.covariance);
+    if (report.has_outliers) out["outliers"] = report.outliers;
+    if (!report.minima.empty()) {
+      ordered_json minima = ordered_json::array();
+      for (const Minimum& m : report.minima) {
+        if (!IsFinitePose(m.pose) || !std::isfinite(m.cost) ||
+            (m.has_covariance && !m.covariance.allFinite())) {
+          return Status::Internal("a listed minimum is not finite");
+        }
+        ordered_json jm = PoseJson(m.pose);
+        jm["cost"] = m.cost;
+        if (m.has_covariance) jm["covariance"] = matrix(m.covariance);
+        minima.push_back(std::move(jm));
+      }
+      out["minima"] = std::move(minima);
     }
     out["stages"] = std::move(j_stages);
     *json = Dump(out);

@@ -163,18 +163,32 @@ Stage LinearStage(const LinearFiveDistanceResult& result, double sdwls_cost);
 
 // A result to write: an "ok" answer, or an "unobservable" one with what was
 // found before the observability check failed.
-struct Report {
-  Status status;  // Ok or kUnobservable.
-  int num_measurements = 0;
-  std::vector<Stage> stages;  // the last stage is the final answer.
+// One local minimum of the refined cost, written under "minima".
+struct Minimum {
+  Pose2 pose;
+  double cost = 0.0;
   bool has_covariance = false;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta).
 };
 
+struct Report {
+  Status status;  // Ok, kAmbiguous or kUnobservable.
+  int num_measurements = 0;
+  std::vector<Stage> stages;  // the last stage is the final answer.
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta).
+  // Written as "minima" (best first, each {x, y, theta, cost, covariance})
+  // when not empty; an ambiguous result lists every near-optimal one.
+  std::vector<Minimum> minima;
+  // Written as "outliers" (measurement indices) when the outlier stage ran.
+  bool has_outliers = false;
+  std::vector<int> outliers;
+};
+
 // Writes the document described at the top. Fails with kInternal (and leaves
 // *json untouched) when there is no stage, a pose, cost, candidate or
-// covariance entry is not finite, or the status is neither ok nor
-// unobservable (write those with StatusJson).
+// covariance entry is not finite, or the status is not ok, ambiguous or
+// unobservable (write the others with StatusJson).
 Status ReportJson(const Report& report, std::string* json);
 
 // ReportJson of an "ok" report without covariance.

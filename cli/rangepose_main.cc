@@ -47,6 +47,9 @@ DEFINE_bool(no_covariance, false,
 DEFINE_bool(no_second_pass, false,
             "Skip the relinearised SD-WLS pass with odometry (stage "
             "sdwls_relinearized; needs --refine=ceres).");
+DEFINE_bool(no_outlier_rejection, false,
+            "Use every range: skip the outlier stage (stage "
+            "outlier_rejection; needs --refine=ceres).");
 
 namespace rangepose {
 namespace cli {
@@ -59,6 +62,7 @@ from robot-to-robot distances and odometry (Trawny & Roumeliotis, ICRA 2010).
 Usage: rangepose --input=FILE|- [--output=FILE|-] [--init=sdwls|linear]
                  [--refine=ceres|none] [--loss=none|huber|cauchy]
                  [--loss_scale=S] [--no_covariance] [--no_second_pass]
+                 [--no_outlier_rejection]
 
 Input (JSON, metres and radians):
   {"measurements": [
@@ -82,26 +86,35 @@ Output (JSON; never NaN or infinity):
    "pose": {"x", "y", "theta"}, "cost": the last stage's cost,
    "covariance": [[3 x 3]]  (x, y, theta; not with --refine=none or
                              --no_covariance),
+   "outliers": [indices of the ranges rejected as outliers]  (when the
+               outlier stage ran: 8 or more independent ranges, no odometry),
+   "minima": [{"x", "y", "theta", "cost", "covariance"}]  (--refine=ceres:
+               the refined local minima, best first; one when ok),
    "stages": [{"name", "pose", "cost", "seconds",
                "candidates": [{"x", "y", "theta", "cost", "is_minimum"}]}]}
-  Stages: "sdwls" (or "linear"), "sdwls_relinearized" (with odometry),
+  Stages: "outlier_rejection" (when it ran), "sdwls" (or "linear";
+  "heading_grid" when SD-WLS fails numerically), "sdwls_relinearized" (with
+  odometry),
   "refine" (no candidates; "termination", "iterations"); --refine=none
   gives the first stage only ("sdwls" also has "num_complex_solutions",
   "linear" "condition_number" with either). SD-WLS costs are
   (13); the refine cost is 1/2 sum of squared whitened residuals of (5),
   including the odometry residuals. candidates: every real stationary point,
   lowest cost first.
+  Several poses fit about equally well: {"status": "ambiguous", "message",
+  then as for ok, with every such minimum under "minima"}, exit status 4.
   Pose not determined: {"status": "unobservable", "message": "...", then the
   pose, cost and stages that were found}, exit status 3.
   Other failures: {"status": "error" | "solver_failure" | ...,
   "message": "..."}. The message is also on standard error.
 
 Exit status: 0 ok, 2 bad input or usage, 3 pose not fully determined
-(unobservable), 1 solver or internal failure.)";
+(unobservable), 4 ambiguous, 1 solver or internal failure.)";
 
 const char* const kValueFlags[] = {"input",  "output", "init",
                                    "refine", "loss",   "loss_scale"};
-const char* const kBoolFlags[] = {"no_covariance", "no_second_pass"};
+const char* const kBoolFlags[] = {"no_covariance", "no_second_pass",
+                                  "no_outlier_rejection"};
 const char* const kHelpFlags[] = {"help", "helpshort", "helpfull", "h", "?"};
 
 template <std::size_t N>
@@ -166,8 +179,8 @@ CommandLine PreScan(int argc, char** argv) {
     if (!IsOneOf(name, kValueFlags)) {
       fail("unknown flag \"" + arg +
            "\" (flags: --input, --output, --init, --refine, --loss, "
-           "--loss_scale, --no_covariance, --no_second_pass, --help, "
-           "--version)");
+           "--loss_scale, --no_covariance, --no_second_pass, "
+           "--no_outlier_rejection, --help, --version)");
       continue;
     }
     std::string value;
@@ -285,15 +298,17 @@ struct RefineOptions {
   double loss_scale = 2.0;
   bool compute_covariance = true;
   bool second_pass = true;
+  bool outlier_rejection = true;
 };
 
 Status ParseRefineOptions(bool refine, RefineOptions* options) {
   if (!refine) {
-    const char* flag = FLAGS_loss != "none"       ? "--loss"
-                       : !IsDefault("loss_scale") ? "--loss_scale"
-                       : FLAGS_no_covariance      ? "--no_covariance"
-                       : FLAGS_no_second_pass     ? "--no_second_pass"
-                                                  : nullptr;
+    const char* flag = FLAGS_loss != "none"         ? "--loss"
+                       : !IsDefault("loss_scale")   ? "--loss_scale"
+                       : FLAGS_no_covariance        ? "--no_covariance"
+                       : FLAGS_no_second_pass       ? "--no_second_pass"
+                       : FLAGS_no_outlier_rejection ? "--no_outlier_rejection"
+                                                    : nullptr;
     if (flag != nullptr) {
       return Status::InvalidArgument(std::string(flag) +
                                      " needs --refine=ceres");
@@ -327,6 +342,7 @@ Status ParseRefineOptions(bool refine, RefineOptions* options) {
   options->loss_scale = value;
   options->compute_covariance = !FLAGS_no_covariance;
   options->second_pass = !FLAGS_no_second_pass;
+  options->outlier_rejection = !FLAGS_no_outlier_rejection;
   return Status::Ok();
 }
 
@@ -366,7 +382,7 @@ Status SolveInitializerOnly(const Problem& problem, Report* report) {
 }
 
 // --refine=ceres: rangepose::Estimate. Returns the failure, or Ok with
-// *report holding an ok or unobservable result.
+// *report holding an ok, ambiguous or unobservable result.
 Status SolveWithCeres(const Problem& problem, const RefineOptions& flags,
                       Report* report) {
   EstimationProblem estimation;
@@ -375,12 +391,14 @@ Status SolveWithCeres(const Problem& problem, const RefineOptions& flags,
   EstimatorOptions options;
   options.initializer = Initializer();
   options.second_pass = flags.second_pass;
+  options.outlier_rejection.enabled = flags.outlier_rejection;
   options.refine = true;
   options.loss = flags.loss;
   options.loss_scale = flags.loss_scale;
   options.compute_covariance = flags.compute_covariance;
   const EstimateResult result = Estimate(estimation, options);
-  const bool partial = result.status.code() == StatusCode::kUnobservable &&
+  const bool partial = (result.status.code() == StatusCode::kUnobservable ||
+                        result.status.code() == StatusCode::kAmbiguous) &&
                        !result.stages.empty();
   if (!result.status.ok() && !partial) return result.status;
   *report =

@@ -334,8 +334,12 @@ Status BuildProblem(const EstimationProblem& input,
 
 // Marginal information of the relative pose from the problem's Jacobian:
 // I_rr - I_rp I_pp^-1 I_pr over the sparse J^T J (the robot pose blocks form
-// chains, so this is O(N)); the basis of the observability diagnosis.
+// chains, so this is O(N)); the basis of the observability diagnosis. The
+// relative pose's columns are multiplied by `relative_transform` first (the
+// information in other coordinates of the relative pose, formed without
+// cancellation).
 bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
+                         const Eigen::Matrix3d& relative_transform,
                          Eigen::Matrix3d* information) {
   std::vector<double*> parameters = {const_cast<double*>(blocks.relative)};
   for (const auto* robot : {&blocks.robot1, &blocks.robot2}) {
@@ -354,8 +358,19 @@ bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
   std::vector<Eigen::Triplet<double>> entries;
   entries.reserve(crs.values.size());
   for (int r = 0; r < crs.num_rows; ++r) {
+    Eigen::RowVector3d relative = Eigen::RowVector3d::Zero();
+    bool touches_relative = false;
     for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) {
-      entries.emplace_back(r, crs.cols[k], crs.values[k]);
+      if (crs.cols[k] < 3) {
+        relative(crs.cols[k]) = crs.values[k];
+        touches_relative = true;
+      } else {
+        entries.emplace_back(r, crs.cols[k], crs.values[k]);
+      }
+    }
+    if (touches_relative) {
+      relative = relative * relative_transform;
+      for (int c = 0; c < 3; ++c) entries.emplace_back(r, c, relative(c));
     }
   }
   Eigen::SparseMatrix<double> J(crs.num_rows, crs.num_cols);
@@ -681,7 +696,23 @@ Uncertainty ComputeUncertainty(const EstimationProblem& input,
   const Blocks& blocks = *solution.blocks;
   ceres::Problem* problem = solution.problem.get();
   const double length = LengthScale(input.measurements);
-  bool covariance_failed = false;
+  // The checks are made on x' = (p + C v_mean, theta), the pose of robot
+  // 2's mean position: in (p, theta) about a frame origin far from the data
+  // the heading and translation are nearly collinear and the matrices lose
+  // digits as (distance / spread)^2. A = dx'/dx.
+  Eigen::Vector2d v_mean = Eigen::Vector2d::Zero();
+  for (const RangeMeasurement& m : input.measurements) v_mean += m.v;
+  v_mean /= static_cast<double>(input.measurements.size());
+  const Eigen::Vector2d Cv =
+      Eigen::Rotation2Dd(blocks.relative[2]).toRotationMatrix() * v_mean;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  A(0, 2) = -Cv.y();
+  A(1, 2) = Cv.x();
+  Eigen::Matrix3d A_inverse = Eigen::Matrix3d::Identity();
+  A_inverse(0, 2) = Cv.y();
+  A_inverse(1, 2) = -Cv.x();
+  Eigen::Matrix3d centred;  // information in x'
+  bool covariance_from_ceres = false;
   if (options.compute_covariance) {
     ceres::Covariance::Options covariance_options;
     covariance_options.algorithm_type =
@@ -698,27 +729,44 @@ Uncertainty ComputeUncertainty(const EstimationProblem& input,
       u.covariance =
           Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c);
       u.covariance = 0.5 * (u.covariance + u.covariance.transpose());
-      Eigen::LDLT<Eigen::Matrix3d> ldlt(u.covariance);
+      const Eigen::Matrix3d P = A * u.covariance * A.transpose();
+      Eigen::LDLT<Eigen::Matrix3d> ldlt(P);
       if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-        u.information = ldlt.solve(Eigen::Matrix3d::Identity());
-        u.information = 0.5 * (u.information + u.information.transpose());
-        u.have_information = u.information.allFinite();
+        centred = ldlt.solve(Eigen::Matrix3d::Identity());
+        centred = 0.5 * (centred + centred.transpose());
+        covariance_from_ceres = u.have_information = centred.allFinite();
       }
-      u.has_covariance = u.have_information;
-      covariance_failed = !u.have_information;
-    } else {
-      covariance_failed = true;
     }
   }
+  // Otherwise (switched off, or Ceres finds the Jacobian too ill-conditioned
+  // in x) from the sparse Jacobian in x'.
   if (!u.have_information) {
-    u.have_information = MarginalInformation(problem, blocks, &u.information);
+    u.have_information =
+        MarginalInformation(problem, blocks, A_inverse, &centred);
+  }
+  bool covariance_failed = false;
+  if (u.have_information) {
+    u.information = A.transpose() * centred * A;
+    if (options.compute_covariance && !covariance_from_ceres) {
+      Eigen::LDLT<Eigen::Matrix3d> ldlt(centred);
+      covariance_failed = !(ldlt.info() == Eigen::Success && ldlt.isPositive());
+      if (!covariance_failed) {
+        u.covariance = A_inverse * ldlt.solve(Eigen::Matrix3d::Identity()) *
+                       A_inverse.transpose();
+        u.covariance = 0.5 * (u.covariance + u.covariance.transpose());
+      }
+    }
+    u.has_covariance = options.compute_covariance && !covariance_failed &&
+                       u.covariance.allFinite();
+  } else {
+    covariance_failed = true;
   }
   u.observable = !covariance_failed;
   if (u.have_information) {
     // Scaled so that translation (over L) and heading are comparable; the
-    // scaled covariance is the inverse of D I D.
+    // scaled covariance is the inverse of D I' D.
     const Eigen::Matrix3d D = Eigen::Vector3d(length, length, 1.0).asDiagonal();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * u.information * D);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(D * centred * D);
     u.eigenvalues = eig.eigenvalues();
     const double top = std::max(u.eigenvalues(2), 1e-300);
     const double weakest = u.eigenvalues(0);

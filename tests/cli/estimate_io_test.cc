@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "globalinit/test_instances.h"
+
 namespace rangepose {
 namespace cli {
 namespace {
@@ -256,6 +258,57 @@ TEST(EstimateReport, KeepsTheUnobservableStatus) {
   EXPECT_EQ(report.status.code(), StatusCode::kUnobservable);
   EXPECT_EQ(report.status.message(), "the translation is undetermined");
   EXPECT_FALSE(report.has_covariance);
+}
+
+// End to end: an ambiguous result of the paper's setting is written with
+// status "ambiguous", every minimum with its own covariance (best first),
+// and exit status 4; an outlier's index is written under "outliers".
+TEST(EstimateReport, WritesAmbiguityAndOutliers) {
+  int found = 0;
+  for (uint64_t seed = 7000; seed < 7400 && found == 0; ++seed) {
+    testing::InstanceOptions opt;
+    EstimationProblem problem;
+    problem.measurements = testing::GenerateInstance(opt, seed).measurements;
+    const EstimateResult result = Estimate(problem);
+    if (result.status.code() != StatusCode::kAmbiguous) continue;
+    ++found;
+    std::string text;
+    ASSERT_TRUE(ReportJson(EstimateReport(result, 5), &text).ok());
+    const json out = json::parse(text);
+    EXPECT_EQ(out["status"], "ambiguous");
+    EXPECT_NE(out["message"].get<std::string>().find("local minima"),
+              std::string::npos);
+    EXPECT_EQ(ExitCode(result.status), 4);
+    ASSERT_EQ(out["minima"].size(), result.minima.size());
+    ASSERT_GE(out["minima"].size(), 2u);
+    EXPECT_EQ(out["minima"][0]["x"], out["pose"]["x"]);
+    for (size_t k = 0; k < result.minima.size(); ++k) {
+      const json& m = out["minima"][k];
+      EXPECT_EQ(m["cost"].get<double>(), result.minima[k].cost);
+      ASSERT_EQ(m["covariance"].size(), 3u);
+      EXPECT_EQ(m["covariance"][2][2].get<double>(),
+                result.minima[k].covariance(2, 2));
+      if (k > 0) {
+        EXPECT_GE(m["cost"].get<double>(),
+                  out["minima"][k - 1]["cost"].get<double>());
+      }
+    }
+  }
+  EXPECT_EQ(found, 1);
+
+  testing::InstanceOptions opt;
+  opt.num_measurements = 12;
+  EstimationProblem problem;
+  problem.measurements = testing::GenerateInstance(opt, 4).measurements;
+  problem.measurements[5].range += 1.5;
+  const EstimateResult result = Estimate(problem);
+  ASSERT_TRUE(result.status.ok()) << result.status.ToString();
+  std::string text;
+  ASSERT_TRUE(ReportJson(EstimateReport(result, 12), &text).ok());
+  const json out = json::parse(text);
+  EXPECT_EQ(out["outliers"], json::array({5}));
+  EXPECT_EQ(out["stages"][0]["name"], "outlier_rejection");
+  ASSERT_EQ(out["minima"].size(), 1u);
 }
 
 // End to end on the bundled odometry example: the estimator gets the

@@ -244,7 +244,8 @@ Problem ParseFile(const std::string& path) {
 // SD-WLS pose, a stationary point of (5), and the covariance is the
 // Gauss-Newton (J^T J)^-1 at it.
 void ExpectWlsOptimum(const Problem& problem, const json& out) {
-  const json& sdwls = out["stages"][0];
+  const json& stages = out["stages"];
+  const json& sdwls = stages[stages[0]["name"] == "outlier_rejection" ? 1 : 0];
   const json& refine = out["stages"].back();
   const Pose2 pose = ToPose(refine["pose"]);
   const double cost = WlsCost(problem, pose);
@@ -263,6 +264,16 @@ void ExpectWlsOptimum(const Problem& problem, const json& out) {
       << "covariance\n"
       << cov << "\nexpected (J^T J)^-1\n"
       << expected;
+}
+
+// The first stage called `name`.
+const json& StageNamed(const json& out, const std::string& name) {
+  for (const json& stage : out["stages"]) {
+    if (stage["name"] == name) return stage;
+  }
+  ADD_FAILURE() << "no stage " << name;
+  static const json kEmpty = json::object();
+  return kEmpty;
 }
 
 // The common shape of a successful Ceres run.
@@ -371,9 +382,14 @@ TEST_F(CliTest, SolvesTheBundledExample) {
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const json out = ParseStrict(r.out);
   EXPECT_EQ(out["num_measurements"], 8);
-  ExpectRefineOutput(out, {"sdwls", "refine"});
+  // Eight independent ranges: the outlier stage runs and keeps them all.
+  ExpectRefineOutput(out, {"outlier_rejection", "sdwls", "refine"});
+  EXPECT_EQ(out["outliers"], json::array());
+  ASSERT_EQ(out["minima"].size(), 1u);
+  EXPECT_EQ(out["minima"][0]["x"], out["pose"]["x"]);
+  EXPECT_EQ(out["minima"][0]["covariance"], out["covariance"]);
   // Pass 1 is the SD-WLS global minimum found by the generator.
-  const json& sdwls = out["stages"][0];
+  const json& sdwls = StageNamed(out, "sdwls");
   ExpectPoseNear(sdwls["pose"], kSdWlsTwoRobots, 1e-6, 1e-6);
   EXPECT_NEAR(sdwls["cost"].get<double>(), kSdWlsTwoRobotsCost,
               1e-6 * kSdWlsTwoRobotsCost);
@@ -501,7 +517,7 @@ TEST_F(CliTest, PosesWithoutOdometryCovariancesAreExactPositions) {
   const RunResult r = Run("--input=" + Quote(Temp("poses.json", doc.dump())));
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const json out = ParseStrict(r.out);
-  ExpectRefineOutput(out, {"sdwls", "refine"});
+  ExpectRefineOutput(out, {"outlier_rejection", "sdwls", "refine"});
   const RunResult plain =
       Run("--input=" + Quote(kExamples + "/two_robots.json"));
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
@@ -549,9 +565,10 @@ TEST_F(CliTest, LinearInitializer) {
   const RunResult refined = Run("--init=linear --input=" + Quote(path));
   ASSERT_EQ(refined.exit_code, 0) << refined.out << refined.err;
   const json ref = ParseStrict(refined.out);
-  ExpectRefineOutput(ref, {"linear", "refine"});
-  EXPECT_EQ(ref["stages"][0]["pose"], stage["pose"]);
-  EXPECT_EQ(ref["stages"][0]["condition_number"], stage["condition_number"]);
+  ExpectRefineOutput(ref, {"outlier_rejection", "linear", "refine"});
+  EXPECT_EQ(StageNamed(ref, "linear")["pose"], stage["pose"]);
+  EXPECT_EQ(StageNamed(ref, "linear")["condition_number"],
+            stage["condition_number"]);
   ExpectWlsOptimum(problem, ref);
   const RunResult from_sdwls = Run("--input=" + Quote(path));
   ASSERT_EQ(from_sdwls.exit_code, 0) << from_sdwls.err;
@@ -619,8 +636,17 @@ TEST_F(CliTest, RobustLossAndOptions) {
   r = Run(input + " --loss=cauchy --loss_scale=0.5");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   out = ParseStrict(r.out);
-  ExpectRefineOutput(out, {"sdwls", "refine"});
+  ExpectRefineOutput(out, {"outlier_rejection", "sdwls", "refine"});
   EXPECT_LT(out["cost"].get<double>(), plain["cost"].get<double>());
+  // --no_outlier_rejection: every range used, nothing listed; none is an
+  // outlier here, so the same answer.
+  r = Run(input + " --no_outlier_rejection");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  out = ParseStrict(r.out);
+  ExpectRefineOutput(out, {"sdwls", "refine"});
+  EXPECT_FALSE(out.contains("outliers"));
+  ExpectPoseNear(out["pose"], ToPose(plain["pose"]), 1e-9, 1e-9);
+  EXPECT_EQ(Run("--refine=none --no_outlier_rejection " + input).exit_code, 2);
   // --no_covariance: same answer, no covariance.
   r = Run(input + " --no_covariance");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;

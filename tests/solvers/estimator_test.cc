@@ -252,6 +252,15 @@ std::vector<std::string> StageNames(const EstimateResult& r) {
   return names;
 }
 
+// The stages after outlier rejection (which runs from 8 ranges).
+std::vector<std::string> PipelineStages(const EstimateResult& r) {
+  std::vector<std::string> names = StageNames(r);
+  if (!names.empty() && names.front() == "outlier_rejection") {
+    names.erase(names.begin());
+  }
+  return names;
+}
+
 // ---------------------------------------------------------------------------
 // Odometry instances: each robot's true poses are its true positions with
 // random headings; the odometry increments get N(0, Q_k) noise on their
@@ -1120,7 +1129,10 @@ TEST(EstimatorOptionsTest, GivenLinearAndCustomInitializersWork) {
     opt.full_covariance = seed % 3 == 0;
     const Instance inst = GenerateInstance(opt, 7000 + seed);
     const EstimationProblem problem = ProblemOf(inst);
-    const EstimateResult reference = Estimate(problem);
+    // The initializers alone, on every range (no outlier rejection).
+    EstimatorOptions base;
+    base.outlier_rejection.enabled = false;
+    const EstimateResult reference = Estimate(problem, base);
     ASSERT_TRUE(reference.status.ok());
     auto same = [&](const EstimateResult& r) {
       // 1e-6 m and rad (sigma is 3 cm): Ceres stops on the cost, and the
@@ -1132,7 +1144,7 @@ TEST(EstimatorOptionsTest, GivenLinearAndCustomInitializersWork) {
     const Pose2 nearby{reference.pose.x + 0.05, reference.pose.y - 0.05,
                        reference.pose.theta + 0.03};
 
-    EstimatorOptions given;
+    EstimatorOptions given = base;
     given.initializer = InitializerType::kGiven;
     given.initial_pose = nearby;
     given.initial_pose.theta += 2.0 * M_PI;  // wrapped by the estimator
@@ -1144,13 +1156,13 @@ TEST(EstimatorOptionsTest, GivenLinearAndCustomInitializersWork) {
                          << HeadingError(g.pose, reference.pose) << " costs "
                          << g.cost << " vs " << reference.cost;
     ASSERT_FALSE(g.stages.empty());
-    EXPECT_EQ(StageNames(g), (std::vector<std::string>{"given", "refine"}));
-    EXPECT_EQ(g.stages[0].pose.x, given.initial_pose.x);
+    EXPECT_EQ(PipelineStages(g), (std::vector<std::string>{"given", "refine"}));
+    EXPECT_EQ(g.stages[g.stages.size() - 2].pose.x, given.initial_pose.x);
     EXPECT_GT(g.pose.theta, -M_PI);
     EXPECT_LE(g.pose.theta, M_PI);
 
     FixedInitializer custom(nearby, Status::Ok());
-    EstimatorOptions co;
+    EstimatorOptions co = base;
     co.initializer = InitializerType::kCustom;
     co.custom_initializer = &custom;
     const EstimateResult c = Estimate(problem, co);
@@ -1158,13 +1170,15 @@ TEST(EstimatorOptionsTest, GivenLinearAndCustomInitializersWork) {
                          << c.status.ToString();
     EXPECT_EQ(custom.calls_, 1);
     EXPECT_EQ(custom.last_size_, inst.measurements.size());
-    EXPECT_EQ(StageNames(c), (std::vector<std::string>{"custom", "refine"}));
+    EXPECT_EQ(PipelineStages(c),
+              (std::vector<std::string>{"custom", "refine"}));
 
-    EstimatorOptions lo;
+    EstimatorOptions lo = base;
     lo.initializer = InitializerType::kLinear;
     const EstimateResult l = Estimate(problem, lo);
     ASSERT_TRUE(l.status.ok()) << l.status.ToString();
-    EXPECT_EQ(StageNames(l), (std::vector<std::string>{"linear", "refine"}));
+    EXPECT_EQ(PipelineStages(l),
+              (std::vector<std::string>{"linear", "refine"}));
     ++total;
     if (same(l)) ++linear_same;
   }
@@ -1216,6 +1230,7 @@ TEST(EstimatorOptionsTest, RefineFalseReturnsTheSdWlsAnswer) {
     opt.full_covariance = seed % 2;
     const Instance inst = GenerateInstance(opt, 7100 + seed);
     EstimatorOptions o;
+    o.outlier_rejection.enabled = false;  // pass 1 on every range
     o.refine = false;
     const EstimateResult r = Estimate(ProblemOf(inst), o);
     ASSERT_TRUE(r.status.ok()) << r.status.ToString();
@@ -1232,7 +1247,9 @@ TEST(EstimatorOptionsTest, RefineFalseReturnsTheSdWlsAnswer) {
     EXPECT_EQ(r.stages[0].candidates.size(), sd.stationary_points.size());
     EXPECT_FALSE(r.has_covariance);
     // Refinement moves the pose and lowers (5).
-    const EstimateResult refined = Estimate(ProblemOf(inst));
+    EstimatorOptions all;
+    all.outlier_rejection.enabled = false;
+    const EstimateResult refined = Estimate(ProblemOf(inst), all);
     const RangeModel model(ProblemOf(inst));
     EXPECT_LE(model.Cost(refined.pose), model.Cost(r.pose) + 1e-12);
   }
@@ -1289,11 +1306,14 @@ TEST(EstimatorOptionsTest, RobustLossesRunAndResistAnOutlier) {
     opt.sigma = 0.05;
     const Instance inst = GenerateInstance(opt, 7300 + seed);
     const EstimationProblem clean = ProblemOf(inst);
-    const EstimateResult plain = Estimate(clean);
+    // The losses alone: no outlier rejection before them.
+    EstimatorOptions base;
+    base.outlier_rejection.enabled = false;
+    const EstimateResult plain = Estimate(clean, base);
     ASSERT_TRUE(plain.status.ok());
     for (RobustLossType loss :
          {RobustLossType::kHuber, RobustLossType::kCauchy}) {
-      EstimatorOptions o;
+      EstimatorOptions o = base;
       o.loss = loss;
       // Every residual (a few sigmas) far inside the quadratic region. (Not
       // 1e6: Ceres' CauchyLoss evaluates log(1 + s / b), which loses all
@@ -1308,11 +1328,11 @@ TEST(EstimatorOptionsTest, RobustLossesRunAndResistAnOutlier) {
     }
     EstimationProblem outlier = clean;
     outlier.measurements[seed % 10].range += 2.0;  // 40 sigma
-    const EstimateResult none = Estimate(outlier);
-    EstimatorOptions ho;
+    const EstimateResult none = Estimate(outlier, base);
+    EstimatorOptions ho = base;
     ho.loss = RobustLossType::kHuber;
     const EstimateResult huber = Estimate(outlier, ho);
-    EstimatorOptions cauchy_options;
+    EstimatorOptions cauchy_options = base;
     cauchy_options.loss = RobustLossType::kCauchy;
     const EstimateResult cauchy = Estimate(outlier, cauchy_options);
     ASSERT_TRUE(none.status.ok());

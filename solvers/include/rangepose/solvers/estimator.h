@@ -182,8 +182,10 @@ struct EstimateResult {
   ceres::TerminationType termination = ceres::FAILURE;
   int iterations = 0;
   std::string ceres_brief_report;
-  // Eigenvalues of the marginal information matrix (ascending), when it was
-  // computed; the basis of the observability check.
+  // Eigenvalues (ascending) of the marginal information matrix of robot 2's
+  // mean position and the heading, (p + C v_mean, theta), with translation
+  // scaled by the ranges' RMS: the basis of the observability check (frame
+  // origins far from the data do not distort it).
   Eigen::Vector3d information_eigenvalues = Eigen::Vector3d::Zero();
   // The refined local minima that explain the data (see
   // ambiguity_probability), best first; minima[0] is the answer. One entry
