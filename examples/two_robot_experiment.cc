@@ -261,7 +261,10 @@ NResult SolveFirst(const rangepose::sim::TwoRobotSimulation& sim, int n,
       r.pose[kSdWls2] = stage.pose;
     }
   }
-  r.ok[kRefined] = est.status.ok();
+  // Ambiguous results count with their best minimum (the paper reports one
+  // answer per run).
+  r.ok[kRefined] =
+      est.status.ok() || est.status.code() == rangepose::StatusCode::kAmbiguous;
   r.pose[kRefined] = est.pose;
   for (int m = 0; m < kNumMethods; ++m) {
     if (!r.ok[m]) continue;

@@ -19,26 +19,40 @@ TruthComparison CompareWithTruth(const EstimationProblem& problem,
   const EstimateResult r = Estimate(problem, options);
   c.status = StatusCodeName(r.status.code());
   c.message = r.status.message();
-  c.has_pose = r.status.ok() || r.status.code() == StatusCode::kUnobservable;
+  const bool ambiguous = r.status.code() == StatusCode::kAmbiguous;
+  c.has_pose = r.status.ok() || ambiguous ||
+               r.status.code() == StatusCode::kUnobservable;
   if (!c.has_pose) return c;
   c.estimate = r.pose;
+  c.num_minima = static_cast<int>(r.minima.size());
   c.position_error = (r.pose.translation() - truth.translation()).norm();
   c.heading_error = WrapAngle(r.pose.theta - truth.theta);
   for (const RangeMeasurement& m : problem.measurements) {
     const double predicted = (r.pose.Transform(m.v) - m.u).norm();
     if (std::abs(m.range - predicted) > 3.0 * m.sigma) ++c.outliers;
   }
-  if (r.status.ok() && r.has_covariance) {
-    c.has_covariance = true;
-    const Eigen::Vector3d error(r.pose.x - truth.x, r.pose.y - truth.y,
-                                c.heading_error);
-    c.inside = true;
+  if (!(r.status.ok() || ambiguous) || !r.has_covariance) return c;
+  // The best minimum, or for an ambiguous result the first listed minimum
+  // whose 3-sigma box holds the truth.
+  std::vector<EstimateMinimum> minima = r.minima;
+  if (minima.empty()) minima.push_back({r.pose, r.cost, true, r.covariance});
+  for (const EstimateMinimum& m : minima) {
+    if (!m.has_covariance) continue;
+    const Eigen::Vector3d error(m.pose.x - truth.x, m.pose.y - truth.y,
+                                WrapAngle(m.pose.theta - truth.theta));
+    bool inside = true;
+    Eigen::Vector3d bound3;
     for (int i = 0; i < 3; ++i) {
-      c.bound3(i) = 3.0 * std::sqrt(std::max(0.0, r.covariance(i, i)));
-      c.inside = c.inside && std::abs(error(i)) <= c.bound3(i);
+      bound3(i) = 3.0 * std::sqrt(std::max(0.0, m.covariance(i, i)));
+      inside = inside && std::abs(error(i)) <= bound3(i);
     }
-    c.weak = c.bound3(2) > M_PI || std::max(c.bound3(0), c.bound3(1)) > 5.0;
-    c.nees = error.dot(r.covariance.ldlt().solve(error));
+    if (c.has_covariance && !inside) continue;
+    c.has_covariance = true;
+    c.inside = inside;
+    c.bound3 = bound3;
+    c.weak = bound3(2) > M_PI || std::max(bound3(0), bound3(1)) > 5.0;
+    c.nees = error.dot(m.covariance.ldlt().solve(error));
+    if (inside) break;
   }
   return c;
 }

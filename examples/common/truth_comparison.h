@@ -20,14 +20,17 @@ struct TruthComparison {
   std::string status = "error";  // StatusCodeName of the estimate
   std::string message;
   // An unobservable result still has a pose: its errors are reported, but
-  // never bounds or "inside".
+  // never bounds or "inside". An ambiguous one has its best minimum's.
   bool has_pose = false;
   Pose2 estimate, truth;
   bool has_covariance = false;
   Eigen::Vector3d bound3 = Eigen::Vector3d::Constant(kNaN);  // 3 sigma
   double position_error = kNaN, heading_error = kNaN;        // m, rad
-  bool inside = false;  // |error| <= 3 sigma in each of x, y, theta
-  bool weak = false;    // 3-sigma heading > 180 deg or position > 5 m
+  // |error| <= 3 sigma in each of x, y, theta; for an ambiguous result, for
+  // one of the listed minima (bound3 and nees are then that minimum's).
+  bool inside = false;
+  int num_minima = 0;  // minima listed (2 or more when ambiguous)
+  bool weak = false;   // 3-sigma heading > 180 deg or position > 5 m
   double nees = kNaN;
   int outliers = 0;  // |range residual| > 3 sigma at the estimate
 };
