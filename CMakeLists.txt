@@ -93,6 +93,32 @@ if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS)
   find_package(gflags REQUIRED)
   add_subdirectory(cli)
 endif()
+# libFuzzer targets (tests/fuzz/, run by scripts/run_fuzz.sh): clang with
+# RANGEPOSE_SANITIZE only. They instrument the library targets for coverage;
+# the other executables still link them (the ASan runtime has the hooks).
+option(RANGEPOSE_BUILD_FUZZERS "Build the libFuzzer targets (clang)" OFF)
+if(RANGEPOSE_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs clang (libFuzzer), "
+      "but the C++ compiler is ${CMAKE_CXX_COMPILER_ID} "
+      "(${CMAKE_CXX_COMPILER}); configure a fresh build directory with "
+      "-DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(NOT RANGEPOSE_SANITIZE)
+    message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs "
+      "-DRANGEPOSE_SANITIZE=ON (the fuzzers run under ASan and UBSan)")
+  endif()
+  if(NOT TARGET rangepose_solvers)
+    message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs the Ceres layers "
+      "(cost_functions/, solvers/)")
+  endif()
+  if(NOT TARGET rangepose_cli_estimate)
+    find_package(nlohmann_json 3 REQUIRED)
+    find_package(gflags REQUIRED)
+    add_subdirectory(cli)
+  endif()
+  add_subdirectory(tests/fuzz)
+endif()
 # rangepose_simulation (examples/common): the two-robot simulator shared by
 # the examples, the tests and the benchmarks, built whenever any of them is.
 if(TARGET rangepose_solvers AND (RANGEPOSE_BUILD_EXAMPLES OR

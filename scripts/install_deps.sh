@@ -3,6 +3,8 @@
 # Idempotent: packages already installed are left alone, and apt-get runs
 # (update, then install) only when something is missing. Run as root, or as a
 # user with sudo, on Debian 12. Set RANGEPOSE_SKIP_DEPS=1 to skip entirely.
+# Extra packages may be given as arguments (scripts/sanitize_common.sh adds
+# clang and its runtimes).
 set -euo pipefail
 
 if [ "${RANGEPOSE_SKIP_DEPS:-0}" = "1" ]; then
@@ -15,6 +17,7 @@ packages=(
   libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev
   libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
   clang-format gnuplot-nox zlib1g-dev
+  "$@"
 )
 
 missing=()

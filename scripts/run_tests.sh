@@ -6,7 +6,10 @@
 #      it (find_package(rangepose CONFIG REQUIRED)),
 #   3. build/bin/rangepose on examples/data/two_robots.json (must succeed),
 #   4. build/bin/rangepose_bench once with a tiny minimum time,
-#   5. clang-format --dry-run -Werror on every *.h and *.cc.
+#   5. clang-format --dry-run -Werror on every *.h and *.cc,
+#   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
+#      scripts/run_sanitized_tests.sh (ctest under ASan + UBSan, its own
+#      build directory) and scripts/run_fuzz.sh (FUZZ_SECONDS, default 60).
 # Every check runs even when an earlier one fails; exits nonzero if any failed.
 #   bash scripts/run_tests.sh
 # Settings (BUILD_DIR, BUILD_TYPE, JOBS, ...): see scripts/common.sh.
@@ -145,6 +148,10 @@ else
   echo "run_tests: skipped: bench (no bench/CMakeLists.txt)"
 fi
 stage clang-format run_format
+if [ "${RANGEPOSE_SANITIZERS:-0}" = "1" ]; then
+  stage sanitizers bash scripts/run_sanitized_tests.sh
+  stage fuzz bash scripts/run_fuzz.sh
+fi
 
 elapsed=$(($(date +%s) - start_time))
 echo "run_tests: checks passed: ${passed[*]:-none}"
