@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "estimate_io.h"
+#include "globalinit/test_instances.h"
 #include "json_io.h"
 #include "rangepose/globalinit/validation.h"
 #include "rangepose/solvers/estimator.h"
@@ -103,8 +104,8 @@ Instance MakeInstance(const Spec& spec) {
   std::vector<Eigen::Vector2d> us, vs;
   std::vector<double> ranges;
   for (int i = 0; i < spec.n; ++i) {
-    const Eigen::Vector2d u0(k * box(rng), k * box(rng));
-    const Eigen::Vector2d v0(k * box(rng), k * box(rng));
+    const Eigen::Vector2d u0 = k * testing::DrawVector2(box, rng);
+    const Eigen::Vector2d v0 = k * testing::DrawVector2(box, rng);
     const double d = (local.Transform(v0) - u0).norm();
     for (int r = 0; r < spec.repeat; ++r) {
       us.push_back(u0 + spec.offset1);
@@ -1285,7 +1286,8 @@ TEST(BadInput, MillionMeasurements) {
   std::string text = "{\"measurements\": [";
   text.reserve(std::size_t{140} * n);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d u(box(rng), box(rng)), v(box(rng), box(rng));
+    const Eigen::Vector2d u = testing::DrawVector2(box, rng),
+                          v = testing::DrawVector2(box, rng);
     const double d = (kTruth.Transform(v) - u).norm();
     char m[200];
     std::snprintf(m, sizeof(m),
@@ -1345,9 +1347,8 @@ TEST(BadInput, MillionMeasurements) {
   EXPECT_LT(std::sqrt(out.result.covariance(0, 0)), 1e-3);
   // Linear, not quadratic: an N x N double matrix alone would be 8 TB.
   // Measured (Release, shared 2-core VM): parse ~5 s CPU, estimate ~4 s,
-  // peak ~0.9 GB. The bounds leave room for a loaded machine.
-  EXPECT_LT(parse, 60.0);
-  EXPECT_LT(estimate, 60.0);
+  // peak ~0.9 GB (1.6 GB under ASan). Time is printed, not asserted (shared
+  // machines are noisy; ctest's timeout catches a hang); memory is bounded.
   if (rss > 0.0) {
     EXPECT_LT(rss, 2.5e9);
   }

@@ -29,8 +29,10 @@ Pose2 RandomPose(std::mt19937_64& rng) {
 // A random SPD covariance with standard deviations ~ 0.01-0.2 and
 // correlations.
 Eigen::Matrix3d RandomCovariance(std::mt19937_64& rng) {
-  const Eigen::Vector3d sd(Uniform(rng, 0.01, 0.2), Uniform(rng, 0.01, 0.2),
-                           Uniform(rng, 0.005, 0.05));
+  // Drawn last to first (see testing::DrawVector2).
+  const double sd_theta = Uniform(rng, 0.005, 0.05);
+  const double sd_y = Uniform(rng, 0.01, 0.2);
+  const Eigen::Vector3d sd(Uniform(rng, 0.01, 0.2), sd_y, sd_theta);
   const Eigen::Matrix3d K = 0.5 * testing::RandomCorrelation(3, rng) +
                             0.5 * Eigen::Matrix3d::Identity();
   return sd.asDiagonal() * K * sd.asDiagonal();

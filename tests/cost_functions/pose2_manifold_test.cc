@@ -40,7 +40,11 @@ void ExpectSamePose(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
 Eigen::Vector3d RandomPose(std::mt19937_64& rng, double angle_range) {
   std::uniform_real_distribution<double> pos(-10.0, 10.0);
   std::uniform_real_distribution<double> ang(-angle_range, angle_range);
-  return Eigen::Vector3d(pos(rng), pos(rng), ang(rng));
+  // Drawn last to first, never inside one call (argument order is
+  // unspecified in C++).
+  const double theta = ang(rng);
+  const double y = pos(rng);
+  return Eigen::Vector3d(pos(rng), y, theta);
 }
 
 TEST(Pose2ManifoldTest, Sizes) {

@@ -81,8 +81,8 @@ TEST(RangeResidualTest, MatchesDirectFormulaAwayFromTruth) {
   for (int trial = 0; trial < 20; ++trial) {
     const Pose2 rel{Uniform(rng, -5, 5), Uniform(rng, -5, 5),
                     Uniform(rng, -M_PI, M_PI)};
-    const Eigen::Vector2d u(Uniform(rng, -5, 5), Uniform(rng, -5, 5));
-    const Eigen::Vector2d v(Uniform(rng, -5, 5), Uniform(rng, -5, 5));
+    const Eigen::Vector2d u = testing::UniformVector2(rng, -5, 5);
+    const Eigen::Vector2d v = testing::UniformVector2(rng, -5, 5);
     const double z = Uniform(rng, 0.5, 8.0), sigma = Uniform(rng, 0.01, 1.0);
     const double expected = DirectResidual(rel, u, v, z, sigma);
     const double relative[3] = {rel.x, rel.y, rel.theta};

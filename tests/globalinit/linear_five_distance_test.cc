@@ -11,6 +11,7 @@
 #include <sstream>
 #include <vector>
 
+#include "globalinit/test_instances.h"
 #include "rangepose/globalinit/status.h"
 #include "rangepose/globalinit/types.h"
 
@@ -41,19 +42,27 @@ Instance MakeInstance(std::mt19937& rng, int n, double sigma, bool anchored) {
   Eigen::Vector2d u = Eigen::Vector2d::Zero();
   Eigen::Vector2d v1 = Eigen::Vector2d::Zero();
   if (!anchored) {
-    u = Eigen::Vector2d(offset(rng), offset(rng));
-    v1 = Eigen::Vector2d(offset(rng), offset(rng));
+    u = testing::DrawVector2(offset, rng);
+    v1 = testing::DrawVector2(offset, rng);
   }
   // Robot 2 at the first measurement, in frame {1}; then p = g_1 - C v_1.
-  const Eigen::Vector2d g1 = u + apart(rng) * dir(angle(rng));
+  // Direction before length: the order GCC always used (see DrawVector2).
+  const Eigen::Vector2d first_direction = dir(angle(rng));
+  const Eigen::Vector2d g1 = u + apart(rng) * first_direction;
   const Eigen::Vector2d p = g1 - c * v1;
 
   Instance instance;
   instance.truth = Pose2{p.x(), p.y(), phi};
   for (int i = 0; i < n; ++i) {
-    if (i > 0) u += step(rng) * dir(angle(rng));
-    const Eigen::Vector2d g =
-        i == 0 ? g1 : Eigen::Vector2d(u + apart(rng) * dir(angle(rng)));
+    if (i > 0) {
+      const Eigen::Vector2d direction = dir(angle(rng));
+      u += step(rng) * direction;
+    }
+    Eigen::Vector2d g = g1;
+    if (i > 0) {
+      const Eigen::Vector2d direction = dir(angle(rng));
+      g = u + apart(rng) * direction;
+    }
     RangeMeasurement m;
     m.u = u;
     m.v = c.transpose() * (g - p);

@@ -53,7 +53,7 @@ TEST(OdometryTest, PropagatedCovarianceMatchesMonteCarlo) {
     for (int k = 1; k < n; ++k) {
       const Pose2 d = Between(poses[k - 1], poses[k]);
       const Eigen::Matrix3d L = covariances[k - 1].llt().matrixL();
-      const Eigen::Vector3d noise = L * Eigen::Vector3d(g(rng), g(rng), g(rng));
+      const Eigen::Vector3d noise = L * testing::DrawVector3(g, rng);
       x = x.Compose(Pose2{d.x + noise(0), d.y + noise(1), d.theta + noise(2)});
       errors.block<3, 1>(3 * k, s) << x.x - poses[k].x, x.y - poses[k].y,
           WrapAngle(x.theta - poses[k].theta);
@@ -192,8 +192,8 @@ TEST(ChainCovarianceTest, WhitenAndSolveMatchDenseCovariance) {
     std::vector<RangeMeasurement> ms(n);
     std::uniform_real_distribution<double> coordinate(-5.0, 5.0);
     for (RangeMeasurement& m : ms) {
-      m.u = Eigen::Vector2d(coordinate(rng), coordinate(rng));
-      m.v = Eigen::Vector2d(coordinate(rng), coordinate(rng));
+      m.u = testing::DrawVector2(coordinate, rng);
+      m.v = testing::DrawVector2(coordinate, rng);
     }
     OdometryChain robot1, robot2;
     ChainsThrough(ms, 30.0, rng, &robot1, &robot2);

@@ -433,7 +433,8 @@ InstanceOptions RandomOptions(std::mt19937_64& rng, bool full) {
   return opt;
 }
 
-void RunBatch(bool full, int count, uint64_t first_seed) {
+void RunBatch(bool full, int full_count, uint64_t first_seed) {
+  const int count = testing::ScaledTrialCount(full_count, 30);
   Tally tally;
   for (int k = 0; k < count; ++k) {
     const uint64_t seed = first_seed + k;
@@ -463,7 +464,8 @@ TEST(BruteForceTest, FullCovariance) { RunBatch(true, 200, 200000); }
 // The brute force itself finds the truth of noise-free instances (so a
 // failure above is not a weakness of the reference).
 TEST(BruteForceTest, ReferenceFindsNoiseFreeTruth) {
-  for (int seed = 0; seed < 20; ++seed) {
+  const int count = testing::ScaledTrialCount(20, 10);
+  for (int seed = 0; seed < count; ++seed) {
     InstanceOptions opt;
     opt.num_measurements = 5 + seed % 6;
     opt.add_noise = false;

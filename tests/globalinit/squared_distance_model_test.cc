@@ -122,7 +122,7 @@ TEST(SquaredRangeTest, MomentsMatchMonteCarlo) {
   std::vector<Eigen::Vector3d> sq(samples);
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (int k = 0; k < samples; ++k) {
-    const Eigen::Vector3d g(normal(rng), normal(rng), normal(rng));
+    const Eigen::Vector3d g = testing::DrawVector3(normal, rng);
     sq[k] = (d + L * g).array().square();
     mean += sq[k];
   }
@@ -170,7 +170,8 @@ TEST(LiftTest, LiftedRowReproducesResidual) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> uni(-10.0, 10.0);
   for (int k = 0; k < 1000; ++k) {
-    const Eigen::Vector2d u(uni(rng), uni(rng)), v(uni(rng), uni(rng));
+    const Eigen::Vector2d u = testing::DrawVector2(uni, rng),
+                          v = testing::DrawVector2(uni, rng);
     const double z_sq = std::abs(uni(rng)) * 10.0;
     const Pose2 pose = RandomPose(rng, 10.0);
     const double direct = (pose.Transform(v) - u).squaredNorm() - z_sq;

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <random>
 #include <vector>
 
@@ -55,6 +56,21 @@ struct InstanceOptions {
   bool unbiased_squared_ranges = false;
 };
 
+// The environment variable RANGEPOSE_TEST_SCALE, a number in (0, 1] (default
+// 1), scales the instance counts of the costliest brute-force tests:
+// scripts/run_sanitized_tests.sh sets it because the instrumented build runs
+// them 30-60x slower. Returns max(minimum, round(scale * count)), at most
+// count; an unset, unparsable or out-of-range value means 1.
+inline int ScaledTrialCount(int count, int minimum) {
+  const char* text = std::getenv("RANGEPOSE_TEST_SCALE");
+  if (text == nullptr) return count;
+  char* end = nullptr;
+  const double scale = std::strtod(text, &end);
+  if (end == text || !(scale > 0.0) || !(scale <= 1.0)) return count;
+  const int scaled = static_cast<int>(std::lround(scale * count));
+  return std::min(count, std::max(minimum, scaled));
+}
+
 // Diagonal instances larger than this get no dense range_covariance.
 constexpr int kMaxDenseDiagonal = 5000;
 
@@ -70,6 +86,32 @@ struct Instance {
 
 inline double Uniform(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+
+// C++ leaves the order in which a call's arguments are evaluated unspecified
+// (GCC goes right to left, Clang left to right), so random vectors are never
+// built from several draws inside one call. These draw the last coordinate
+// first: the order GCC has always used, so the instances the tests were
+// calibrated on stay the same, and Clang now builds the same ones.
+template <class Distribution, class Engine>
+Eigen::Vector2d DrawVector2(Distribution& distribution, Engine& rng) {
+  const double y = distribution(rng);
+  const double x = distribution(rng);
+  return Eigen::Vector2d(x, y);
+}
+
+template <class Distribution, class Engine>
+Eigen::Vector3d DrawVector3(Distribution& distribution, Engine& rng) {
+  const double z = distribution(rng);
+  const double y = distribution(rng);
+  const double x = distribution(rng);
+  return Eigen::Vector3d(x, y, z);
+}
+
+inline Eigen::Vector2d UniformVector2(std::mt19937_64& rng, double lo,
+                                      double hi) {
+  std::uniform_real_distribution<double> uniform(lo, hi);
+  return DrawVector2(uniform, rng);
 }
 
 inline Eigen::Vector2d RandomDirection(std::mt19937_64& rng) {
@@ -108,16 +150,19 @@ inline Instance GenerateInstance(const InstanceOptions& options,
     if (options.attach_frames_at_first) {
       u[0].setZero();
     } else {
-      u[0] = Eigen::Vector2d(Uniform(rng, -box, box), Uniform(rng, -box, box));
-      p = Eigen::Vector2d(Uniform(rng, -box, box), Uniform(rng, -box, box));
+      u[0] = UniformVector2(rng, -box, box);
+      p = UniformVector2(rng, -box, box);
     }
     for (int i = 0; i < n; ++i) {
+      // The direction is drawn before the length (see DrawVector2).
       if (i > 0) {
-        u[i] = u[i - 1] + Uniform(rng, options.min_step, options.max_step) *
-                              RandomDirection(rng);
+        const Eigen::Vector2d direction = RandomDirection(rng);
+        u[i] = u[i - 1] +
+               Uniform(rng, options.min_step, options.max_step) * direction;
       }
+      const Eigen::Vector2d direction = RandomDirection(rng);
       r[i] = u[i] + Uniform(rng, options.min_distance, options.max_distance) *
-                        RandomDirection(rng);
+                        direction;
     }
     if (options.attach_frames_at_first) p = r[0];  // so that v_1 = 0.
     inst.truth.x = p.x();
@@ -126,8 +171,8 @@ inline Instance GenerateInstance(const InstanceOptions& options,
     inst.truth.x = Uniform(rng, -box, box);
     inst.truth.y = Uniform(rng, -box, box);
     for (int i = 0; i < n; ++i) {
-      u[i] = Eigen::Vector2d(Uniform(rng, -box, box), Uniform(rng, -box, box));
-      const Eigen::Vector2d v(Uniform(rng, -box, box), Uniform(rng, -box, box));
+      u[i] = UniformVector2(rng, -box, box);
+      const Eigen::Vector2d v = UniformVector2(rng, -box, box);
       r[i] = inst.truth.Transform(v);
     }
   }

@@ -19,6 +19,7 @@
 namespace rangepose {
 namespace {
 
+using testing::DrawVector2;
 using testing::GenerateInstance;
 using testing::Instance;
 using testing::InstanceOptions;
@@ -173,7 +174,7 @@ TEST(EstimatorDegeneracyTest, NearRigidFormationIsUnobservable) {
     for (RangeMeasurement& m : problem.measurements) {
       // u_i = R v_i + t up to 0.2 sigma.
       m.v = inst.truth.Inverse().Transform(m.u + offset) +
-            0.01 * Eigen::Vector2d(normal(rng), normal(rng));
+            0.01 * DrawVector2(normal, rng);
       m.range = (inst.truth.Transform(m.v) - m.u).norm() +
                 (seed % 2 ? 0.05 * normal(rng) : 0.0);
     }
@@ -196,8 +197,7 @@ TEST(EstimatorDegeneracyTest, TooLittleMotionForTheNoiseIsUnobservable) {
     Instance inst;
     EstimationProblem problem = PapersSetting(8100 + seed, &inst);
     for (RangeMeasurement& m : problem.measurements) {
-      m.v =
-          problem.measurements[0].v + Eigen::Vector2d(jitter(rng), jitter(rng));
+      m.v = problem.measurements[0].v + DrawVector2(jitter, rng);
       m.range = (inst.truth.Transform(m.v) - m.u).norm() + 0.05 * normal(rng);
     }
     for (bool covariance : {true, false}) {
@@ -226,8 +226,7 @@ TEST(EstimatorDegeneracyTest, SmallMotionWithSmallNoiseIsObservable) {
     Instance inst;
     EstimationProblem problem = PapersSetting(8200 + seed, &inst);
     for (RangeMeasurement& m : problem.measurements) {
-      m.v =
-          problem.measurements[0].v + Eigen::Vector2d(jitter(rng), jitter(rng));
+      m.v = problem.measurements[0].v + DrawVector2(jitter, rng);
       m.sigma = 1e-4;
       m.range = (inst.truth.Transform(m.v) - m.u).norm() + 1e-4 * normal(rng);
     }

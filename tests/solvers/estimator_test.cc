@@ -316,7 +316,7 @@ OdometryInstance MakeOdometryInstance(const InstanceOptions& options,
       covariances.push_back(Q);
       Pose2 d = truth[k - 1].Inverse().Compose(truth[k]);
       if (odometry_noise) {
-        const Eigen::Vector3d g(normal(rng), normal(rng), normal(rng));
+        const Eigen::Vector3d g = testing::DrawVector3(normal, rng);
         const Eigen::Vector3d noise = Q.llt().matrixL() * g;
         d.x += noise(0);
         d.y += noise(1);
@@ -951,7 +951,7 @@ TEST(EstimatorTest, NearlyUnobservableGivesAWideCovariance) {
     std::uniform_real_distribution<double> jitter(-1e-3, 1e-3);
     for (int i = 0; i < opt.num_measurements; ++i) {
       RangeMeasurement& m = problem.measurements[i];
-      m.v = inst.measurements[0].v + Eigen::Vector2d(jitter(rng), jitter(rng));
+      m.v = inst.measurements[0].v + testing::DrawVector2(jitter, rng);
       m.range = (inst.truth.Transform(m.v) - m.u).norm() +
                 inst.measurements[i].range - inst.true_distances(i);
     }

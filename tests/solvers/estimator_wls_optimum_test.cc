@@ -438,8 +438,9 @@ void CheckInstance(const Instance& inst, uint64_t seed, bool report_missed,
 
 // `min_reached`: the fraction of instances on which Estimate must reach the
 // brute-force optimum (1: every one, each miss is reported).
-void RunBatch(const char* name, bool full, int count, uint64_t first_seed,
+void RunBatch(const char* name, bool full, int full_count, uint64_t first_seed,
               double sigma_lo, double sigma_hi, double min_reached) {
+  const int count = testing::ScaledTrialCount(full_count, 50);
   Tally tally;
   for (int k = 0; k < count; ++k) {
     const uint64_t seed = first_seed + k;
@@ -520,7 +521,8 @@ TEST(EstimatorWlsOptimumTest, DISABLED_KnownHeavyNoiseMisses) {
 // The reference itself finds the truth of noise-free instances with zero
 // cost, from a start far from it (so a pass above is not a weak reference).
 TEST(EstimatorWlsOptimumTest, ReferenceFindsNoiseFreeTruth) {
-  for (int seed = 0; seed < 30; ++seed) {
+  const int count = testing::ScaledTrialCount(30, 10);
+  for (int seed = 0; seed < count; ++seed) {
     InstanceOptions opt;
     opt.num_measurements = 4 + seed % 7;
     opt.add_noise = false;
