@@ -133,6 +133,28 @@ if(RANGEPOSE_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+# With RANGEPOSE_SANITIZE the test programs' own code (brute-force
+# references in Eigen-heavy loops) skips five UBSan checks that make it about
+# 2x slower to compile and 5x slower to run; ASan still checks it, and the
+# library, CLI and examples it runs keep every check.
+if(RANGEPOSE_SANITIZE AND RANGEPOSE_BUILD_TESTS AND
+   CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  function(_rangepose_lean_ubsan dir)
+    get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+    foreach(t ${targets})
+      get_target_property(type ${t} TYPE)
+      if(type STREQUAL "EXECUTABLE")
+        target_compile_options(${t} PRIVATE
+          -fno-sanitize=alignment,null,pointer-overflow,object-size,vptr)
+      endif()
+    endforeach()
+    get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+    foreach(d ${subdirs})
+      _rangepose_lean_ubsan(${d})
+    endforeach()
+  endfunction()
+  _rangepose_lean_ubsan(${PROJECT_SOURCE_DIR}/tests)
+endif()
 if(RANGEPOSE_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

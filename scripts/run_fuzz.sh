@@ -24,6 +24,11 @@ FUZZ_RSS_MB="${FUZZ_RSS_MB:-2048}"
 FUZZ_MAX_LEN="${FUZZ_MAX_LEN:-8192}"
 
 install_sanitize_deps
+if ! sanitize_cxx_is_clang; then
+  echo "run_fuzz: SANITIZE_CXX=$SANITIZE_CXX is not clang; libFuzzer needs" \
+    "clang" >&2
+  exit 1
+fi
 t0=$(date +%s)
 configure_sanitize || { echo "run_fuzz: FAILED: configure" >&2; exit 1; }
 log "building estimate_fuzzer with $JOBS jobs"
@@ -55,7 +60,7 @@ status=0
 t2=$(date +%s)
 
 # Belt and braces: a report that did not stop the run still fails it.
-if grep -q -E 'ERROR: (AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer|libFuzzer)|runtime error:|estimate_fuzzer: ' \
+if grep -q -E 'ERROR: (AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer|libFuzzer)|runtime error:|^estimate_fuzzer: ' \
   "$log_dir/fuzz.log"; then
   [ "$status" -ne 0 ] || status=1
 fi

@@ -15,6 +15,8 @@ t0=$(date +%s)
 configure_sanitize || { echo "run_sanitized_tests: FAILED: configure" >&2; exit 1; }
 build_all || { echo "run_sanitized_tests: FAILED: build" >&2; exit 1; }
 t1=$(date +%s)
+children_cpu
+c1=$CHILDREN_CPU
 
 build_abs="$(cd "$BUILD_DIR" && pwd)"
 log_dir="$build_abs/sanitizer-logs"
@@ -27,9 +29,12 @@ status=0
   ctest --output-on-failure --no-tests=error --timeout 1800 -j "$JOBS" "$@") ||
   status=1
 t2=$(date +%s)
+children_cpu
+c2=$CHILDREN_CPU
 check_sanitizer_reports "$log_dir" || status=1
 
-echo "run_sanitized_tests: configure + build $((t1 - t0))s, ctest $((t2 - t1))s"
+echo "run_sanitized_tests: configure + build $((t1 - t0))s (CPU ${c1}s)," \
+  "ctest $((t2 - t1))s (CPU $((c2 - c1))s)"
 if [ "$status" -ne 0 ]; then
   echo "run_sanitized_tests: FAILED" >&2
   exit 1

@@ -2,10 +2,14 @@
 # Shared settings for scripts/run_sanitized_tests.sh and scripts/run_fuzz.sh.
 # Sourced, not run. Both use ONE build directory with one configuration
 # (clang, ASan + UBSan, -O1 -g1, tests, examples and the fuzzer; no
-# benchmarks), so running both builds the code once. Environment overrides:
+# benchmarks), so running both builds the code once. The test programs' own
+# code skips five costly UBSan checks (see the top-level CMakeLists.txt).
+# Environment overrides:
 #   SANITIZE_BUILD_DIR  build directory (default: build-sanitize)
 #   SANITIZE_CXX        C++ compiler (default: clang++; the fuzzer needs clang)
 #   SANITIZE_FLAGS      optimisation and debug flags (default: -O1 -g1)
+#   RANGEPOSE_TEST_SCALE  instance-count scale of the brute-force tests
+#                         (default here: 0.2; see sanitizer_env)
 #   JOBS, CMAKE_ARGS, RANGEPOSE_SKIP_DEPS: see scripts/common.sh.
 
 BUILD_DIR="${SANITIZE_BUILD_DIR:-build-sanitize}"
@@ -25,15 +29,19 @@ install_sanitize_deps() {
   bash "$RANGEPOSE_ROOT/scripts/install_deps.sh" clang libclang-rt-14-dev llvm
 }
 
+sanitize_cxx_is_clang() {
+  case "$("$SANITIZE_CXX" --version 2>/dev/null | head -n 1)" in
+    *clang*) return 0 ;;
+    *) return 1 ;;
+  esac
+}
+
 configure_sanitize() {
   local fuzzers=ON
-  case "$("$SANITIZE_CXX" --version 2>/dev/null | head -n 1)" in
-    *clang*) ;;
-    *)
-      echo "sanitize: $SANITIZE_CXX is not clang: no fuzzer" >&2
-      fuzzers=OFF
-      ;;
-  esac
+  if ! sanitize_cxx_is_clang; then
+    echo "sanitize: $SANITIZE_CXX is not clang: no fuzzer" >&2
+    fuzzers=OFF
+  fi
   configure_build -DCMAKE_CXX_COMPILER="$SANITIZE_CXX" \
     -DCMAKE_CXX_FLAGS_DEBUG="$SANITIZE_FLAGS" \
     -DRANGEPOSE_SANITIZE=ON -DRANGEPOSE_BUILD_FUZZERS="$fuzzers" \
@@ -53,11 +61,32 @@ sanitizer_env() {
   fi
   export ASAN_OPTIONS="$common:halt_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1:detect_stack_use_after_return=1"
   export UBSAN_OPTIONS="$common:halt_on_error=1"
-  export LSAN_OPTIONS="$common:suppressions=$RANGEPOSE_ROOT/scripts/lsan.supp"
+  # The instrumented build runs the brute-force references 30-60x slower:
+  # their tests use a fifth of their instances (tests/globalinit/
+  # test_instances.h, ScaledTrialCount). Every test still runs.
+  export RANGEPOSE_TEST_SCALE="${RANGEPOSE_TEST_SCALE:-0.2}"
+  # No leak suppressions are needed: nothing in Debian's uninstrumented
+  # libceres.a, glog or gflags leaks in the suite.
+  export LSAN_OPTIONS="$common"
   if command -v llvm-symbolizer >/dev/null 2>&1; then
     export ASAN_SYMBOLIZER_PATH
     ASAN_SYMBOLIZER_PATH="$(command -v llvm-symbolizer)"
   fi
+}
+
+# Sets CHILDREN_CPU to the CPU seconds (user + sys) used so far by the
+# script's child processes. Call it directly, not in $(...): `times` must run
+# in this shell.
+children_cpu() {
+  local f
+  f="$(mktemp)"
+  times >"$f"
+  # shellcheck disable=SC2034  # read by the caller
+  CHILDREN_CPU="$(awk 'NR == 2 {
+    s = 0
+    for (i = 1; i <= NF; i++) { split($i, a, /[ms]/); s += 60 * a[1] + a[2] }
+    printf "%d", s }' "$f")"
+  rm -f "$f"
 }
 
 # Prints the summary of every report under $1; fails if there is one.

@@ -7,11 +7,14 @@
 //   --init=linear --loss=huber --loss_scale=3 --no_covariance
 //   {"measurements": [...]}
 // Flags: --init=sdwls|linear, --refine=ceres|none, --loss=none|huber|cauchy,
-// --loss_scale=S, --no_covariance, --no_second_pass (combinations the CLI
+// --loss_scale=S, --no_covariance, --no_second_pass, --no_outlier_rejection
+// (combinations the CLI
 // rejects, e.g. --loss with --refine=none, are accepted and the extra flags
 // ignored). A file replays with
 //   tail -n +2 FILE | rangepose $(head -n 1 FILE) --input=-
-// (without the flag line: rangepose --input=FILE).
+// (without the flag line: rangepose --input=FILE). Run and RunEstimate
+// mirror cli/rangepose_main.cc (SolveInitializerOnly, SolveWithCeres): keep
+// them in step.
 //
 // Crashes (abort) on what the headers promise never happens: a parse failure
 // that is not kInvalidArgument or leaves the problem filled, a message that
@@ -116,8 +119,8 @@ void CheckFailure(const Status& status) {
   CheckStatusJson(status);
 }
 
-// The result the CLI writes: ReportJson must accept it (it refuses
-// non-finite numbers), and the text must be valid JSON.
+// The result the CLI writes (ok, ambiguous or unobservable): ReportJson must
+// accept it (it refuses non-finite numbers), and the text must be JSON.
 void CheckReport(const Report& report) {
   std::string text;
   const Status written = ReportJson(report, &text);
@@ -135,6 +138,7 @@ struct Flags {
   double loss_scale = 2.0;
   bool compute_covariance = true;
   bool second_pass = true;
+  bool outlier_rejection = true;
 };
 
 // One flag as the CLI accepts it; false for anything it would reject.
@@ -150,6 +154,9 @@ bool ParseFlag(const std::string& flag, Flags* flags) {
   }
   if (flag == "--no_covariance") return flags->compute_covariance = false, true;
   if (flag == "--no_second_pass") return flags->second_pass = false, true;
+  if (flag == "--no_outlier_rejection") {
+    return flags->outlier_rejection = false, true;
+  }
   const std::string prefix = "--loss_scale=";
   if (flag.compare(0, prefix.size(), prefix) == 0) {
     const std::string value = flag.substr(prefix.size());
@@ -222,16 +229,28 @@ void RunEstimate(const Problem& problem, const Flags& flags) {
   options.initializer =
       flags.linear ? InitializerType::kLinear : InitializerType::kSdWls;
   options.second_pass = flags.second_pass;
+  options.outlier_rejection.enabled = flags.outlier_rejection;
   options.refine = true;
   options.loss = flags.loss;
   options.loss_scale = flags.loss_scale;
   options.compute_covariance = flags.compute_covariance;
   const EstimateResult result = Estimate(estimation, options);
-  const bool partial = result.status.code() == StatusCode::kUnobservable &&
+  const bool partial = (result.status.code() == StatusCode::kUnobservable ||
+                        result.status.code() == StatusCode::kAmbiguous) &&
                        !result.stages.empty();
   if (!result.status.ok() && !partial) return CheckFailure(result.status);
-  CheckReport(
-      EstimateReport(result, static_cast<int>(problem.measurements.size())));
+  Report report =
+      EstimateReport(result, static_cast<int>(problem.measurements.size()));
+  if (flags.linear) {
+    const LinearFiveDistanceResult linear =
+        SolveLinearFiveDistance(problem.measurements);
+    for (Stage& stage : report.stages) {
+      if (stage.name == "linear" && linear.status.ok()) {
+        stage.extras.emplace_back("condition_number", linear.condition_number);
+      }
+    }
+  }
+  CheckReport(report);
 }
 
 void Run(const std::uint8_t* data, std::size_t size) {
