@@ -156,10 +156,14 @@ INSTANTIATE_TEST_SUITE_P(
     });
 
 // The low layer on M built from exact squared distances with unit weights.
+// Exact data make the truth a multiple eigenvalue of the action matrix, the
+// hardest case for the root filter (real_root_tolerance): many seeds, both
+// geometries.
 TEST(SdWlsStationaryPointsTest, ExactDataMatrixGivesTruth) {
-  for (int seed = 0; seed < 50; ++seed) {
+  for (int seed = 0; seed < 400; ++seed) {
     InstanceOptions opt;
-    opt.num_measurements = 4 + seed % 5;
+    opt.num_measurements = seed < 200 ? 4 + seed % 5 : 4 + seed % 12;
+    opt.geometry = seed < 200 ? Geometry::kRandomWalk : Geometry::kWide;
     opt.add_noise = false;
     const Instance inst = GenerateInstance(opt, 7000 + seed);
     Matrix8d M = Matrix8d::Zero();

@@ -39,8 +39,12 @@ struct SdWlsOptions {
   // Eigenvalues of the action matrix with |imaginary part| below this, and
   // roots with |c^2 + s^2 - 1| below it, are projected to the reals and
   // polished (a simple real root stays exactly real in real arithmetic; this
-  // catches nearly double roots split by rounding). Default 1e-2.
-  double real_root_tolerance = 1e-2;
+  // catches nearly multiple roots split by rounding). Noise-free data make
+  // the truth a multiple eigenvalue whose computed copies scatter up to about
+  // 0.03 off the real axis (compiler-dependent). A polished root must still
+  // pass `stationary_tolerance`, so a looser filter costs only polishing
+  // time. Default 5e-2.
+  double real_root_tolerance = 5e-2;
   // A polished root is kept as a real stationary point only when the
   // relative gradient residual (14a-b) is below this. Default 1e-8.
   double stationary_tolerance = 1e-8;
