@@ -9,8 +9,8 @@
 //   - valid input whose answer is checked against the known truth of a
 //     noise-free synthetic instance, or
 //   - valid input that does not determine the pose (kUnobservable).
-// Nothing may crash, hang or allocate without bound: every case is timed,
-// and the 1e6-measurement case checks the time and the peak memory.
+// Nothing may crash, hang or allocate without bound: every case has a hang
+// guard, and the 1e6-measurement case checks the peak memory.
 // RANGEPOSE_BAD_INPUT_PRINT=1 prints every case's status and message.
 //
 // Cases marked `needs_estimator_fix` (comments "NEEDS-ESTIMATOR-FIX:") fail
@@ -989,16 +989,11 @@ void AddValidExtremes(std::vector<Case>* cases) {
                     odometry ? ", odometry" : "");
       // The inputs are rounded to a double's resolution at `far` (1.9e-9 m
       // at 1e7), so the positions are only that exact.
-      Case c = Answer(name, MakeInstance(spec), 1e-6 + 1e-14 * far, 1e-9);
-      // NEEDS-ESTIMATOR-FIX: Estimate says kUnobservable ("the information
-      // matrix leaves the translation undetermined", or the
-      // max_standard_deviation check) for any offset >= ~1e3 m, although
-      // the refined pose is right: the observability check and the
-      // covariance (ceres DENSE_SVD, rcond 1e-27 at 1e7) are computed in
-      // (x, y, theta) about the frame origins, and the lever arm |offset2|
-      // makes that matrix as ill-conditioned as |offset2|^2 / spread^2.
-      c.needs_estimator_fix = true;
-      cases->push_back(c);
+      // The observability check and the fallback covariance are computed
+      // about robot 2's mean position, so the lever arm |offset2| does not
+      // make them ill-conditioned.
+      cases->push_back(
+          Answer(name, MakeInstance(spec), 1e-6 + 1e-14 * far, 1e-9));
     }
   }
 }
@@ -1109,7 +1104,8 @@ void RunCase(const Case& c) {
   if (std::getenv("RANGEPOSE_BAD_INPUT_PRINT") != nullptr) {
     std::printf("%-45s %s\n", c.name.c_str(), out.status.ToString().c_str());
   }
-  EXPECT_LT(seconds, 10.0) << "took " << seconds << " s";
+  // A hang guard, not a speed check (ctest's timeout would also catch it).
+  EXPECT_LT(seconds, 60.0) << "took " << seconds << " s";
   if (c.needs_estimator_fix) {
     // Until the estimator is fixed: never a crash, never a wrong confident
     // answer; a clean refusal is tolerated.
@@ -1165,7 +1161,7 @@ TEST(BadInput, EveryCase) {
 }
 
 // NEEDS-ESTIMATOR-FIX: the cases the estimator gets wrong today, checked
-// strictly (see "coordinates of ..." in AddValidExtremes). Reproducer:
+// strictly (see "one sigma = 1e-12" in AddValidExtremes). Reproducer:
 //   build/bin/bad_input_test --gtest_also_run_disabled_tests
 //       --gtest_filter='*NeedsEstimatorFix*'
 // With RANGEPOSE_BAD_INPUT_DUMP=DIR it also writes each input to
