@@ -89,6 +89,18 @@ EstimateStage SdWlsStage(const char* name, const SdWlsResult& r,
 
 // Headings of the fallback grid (HeadingGridStage).
 constexpr int kGridHeadings = 12;
+// Grid poses (lowest grid cost first) ranked with the SD-WLS minima, always
+// up to kGridStartsUpTo measurements (see Refine).
+constexpr size_t kGridStarts = 4;
+constexpr int kGridStartsUpTo = 20;
+
+// The 0.999 quantile of chi-square with k degrees of freedom
+// (Wilson-Hilferty; within 1% for k >= 3, a few per cent below).
+double ChiSquareQuantile999(int k) {
+  constexpr double kZ = 3.0902;  // the standard normal's 0.999 quantile
+  const double a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + kZ * std::sqrt(a), 3);
+}
 
 // The fallback when SD-WLS fails numerically (nearly degenerate motion):
 // for each of kGridHeadings headings, the translation from the weighted
@@ -863,8 +875,15 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
   // Without odometry and robust loss, the starts are ranked by a cheap
   // polish on (5), and Ceres refines only the distinct minima within the
   // ambiguity threshold of the best (ties within 1e-6 when it is off).
-  if (!input.has_odometry && options.loss == RobustLossType::kNone &&
-      starts.size() > 1) {
+  //
+  // A safety net for the polynomial solver: on near-degenerate instances
+  // (little motion, noise-free data) its roots cluster and it can miss the
+  // global minimum without failing; with heavy noise the minimum of (13) can
+  // lead to a non-global one of (5). The best kGridStarts poses of the
+  // heading grid are ranked too when N <= kGridStartsUpTo, or when the best
+  // polished SD-WLS minimum fits worse than chance (2 J above the 0.999
+  // chi-square quantile with N - 3 degrees of freedom).
+  if (!input.has_odometry && options.loss == RobustLossType::kNone) {
     Eigen::MatrixXd whitening;
     if (input.has_range_covariance) {
       const Eigen::Index m = input.range_covariance.rows();
@@ -872,14 +891,28 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
           Eigen::MatrixXd::Identity(m, m));
     }
     std::vector<std::pair<double, Pose2>> ranked;
-    for (Pose2 p : starts) {
+    auto rank = [&](Pose2 p) {
       const double cost = PolishWls(input.measurements, whitening, &p);
-      if (!std::isfinite(cost)) continue;
-      bool known = false;
+      if (!std::isfinite(cost)) return;
       for (const auto& r : ranked) {
-        known = known || PoseDistance(r.second, p, length) < kSameMinimum;
+        if (PoseDistance(r.second, p, length) < kSameMinimum) return;
       }
-      if (!known) ranked.emplace_back(cost, p);
+      ranked.emplace_back(cost, p);
+    };
+    for (const Pose2& p : starts) rank(p);
+    const int n = static_cast<int>(input.measurements.size());
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& r : ranked) best = std::min(best, r.first);
+    const bool grid_seeded = std::any_of(
+        result->stages.begin(), result->stages.end(),
+        [](const EstimateStage& s) { return s.name == "heading_grid"; });
+    if (options.initializer == InitializerType::kSdWls && !grid_seeded &&
+        (n <= kGridStartsUpTo ||
+         !(2.0 * best <= ChiSquareQuantile999(std::max(n - 3, 1))))) {
+      const EstimateStage grid = HeadingGridStage(input);
+      for (size_t k = 0; k < grid.candidates.size() && k < kGridStarts; ++k) {
+        rank(grid.candidates[k].pose);
+      }
     }
     std::sort(ranked.begin(), ranked.end(),
               [](const auto& a, const auto& b) { return a.first < b.first; });

@@ -489,8 +489,9 @@ TEST(EstimatorWlsOptimumTest, FullCovariance) {
 }
 
 // Heavy noise, sigma_i up to 0.9 m on 1-2 m ranges: (5) then often has
-// several minima, and Estimate (which refines from the SD-WLS minima only)
-// lands in a non-global one in a few instances. A rate, not a guarantee.
+// several minima. Estimate ranks the SD-WLS minima and the best heading-grid
+// poses; without the grid poses it landed in a non-global minimum in about
+// 2% of these instances. A rate, not a guarantee.
 TEST(EstimatorWlsOptimumTest, DiagonalCovarianceHeavyNoise) {
   RunBatch("heavy noise", false, 150, 750000, 0.1, 0.3, 0.97);
 }
@@ -499,15 +500,15 @@ TEST(EstimatorWlsOptimumTest, FullCovarianceHeavyNoise) {
   RunBatch("heavy noise", true, 150, 850000, 0.1, 0.3, 0.97);
 }
 
-// Known misses (sigma_i up to 0.84 m on 0.5-2.4 m ranges): SD-WLS returns a
-// single minimum and the Ceres refinement from it stops in a local minimum
-// of (5); the brute force finds a lower one near the truth:
-//  - seed 700131, diagonal R, N = 10: Estimate cost 6.0822 at
-//    (-1.239, 0.180, 1.345), brute force 5.9057 at (-1.327, -0.472, 1.603);
-//  - seed 800223, full R, N = 5: Estimate cost 0.22741 at
-//    (-0.684, 1.784, -1.018), brute force 0.11591 at (-1.814, 0.572, -0.896).
-// Run with --gtest_also_run_disabled_tests.
-TEST(EstimatorWlsOptimumTest, DISABLED_KnownHeavyNoiseMisses) {
+// Former misses (sigma_i up to 0.84 m on 0.5-2.4 m ranges): SD-WLS returned
+// a single minimum and the Ceres refinement from it stopped in a local
+// minimum of (5), above the brute force's near the truth:
+//  - seed 700131, diagonal R, N = 10: cost 6.0822 at (-1.239, 0.180, 1.345)
+//    against 5.9057 at (-1.327, -0.472, 1.603);
+//  - seed 800223, full R, N = 5: cost 0.22741 at (-0.684, 1.784, -1.018)
+//    against 0.11591 at (-1.814, 0.572, -0.896).
+// The heading-grid starts ranked with the SD-WLS minima now reach both.
+TEST(EstimatorWlsOptimumTest, FormerHeavyNoiseMisses) {
   for (const auto& [seed, full] : {std::pair<uint64_t, bool>{700131, false},
                                    std::pair<uint64_t, bool>{800223, true}}) {
     Tally tally;
