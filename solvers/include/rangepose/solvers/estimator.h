@@ -16,7 +16,10 @@
 //       odometry residuals when odometry is given (first poses held
 //       constant); otherwise the positions are constants. It starts from
 //       every local minimum of the SD-WLS stages (up to 12) and keeps the
-//       lowest cost; with odometry the starts are compared on the first 64
+//       lowest cost; without odometry the best 4 heading-grid poses are
+//       ranked with them (up to N = 20, or when SD-WLS fits badly), in case
+//       near-degenerate data made the polynomial solver miss the global
+//       minimum; with odometry the starts are compared on the first 64
 //       measurements, and the whole problem is then solved from the best,
 //       with the pose blocks initialised by a Kalman smoother (dead
 //       reckoning drifts too far over long chains);
