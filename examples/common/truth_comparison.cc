@@ -20,8 +20,11 @@ TruthComparison CompareWithTruth(const EstimationProblem& problem,
   c.status = StatusCodeName(r.status.code());
   c.message = r.status.message();
   const bool ambiguous = r.status.code() == StatusCode::kAmbiguous;
-  c.has_pose = r.status.ok() || ambiguous ||
-               r.status.code() == StatusCode::kUnobservable;
+  // An unobservable result refused before any stage ran (e.g. rigid
+  // formation) has no pose to compare.
+  c.has_pose =
+      r.status.ok() || ambiguous ||
+      (r.status.code() == StatusCode::kUnobservable && !r.stages.empty());
   if (!c.has_pose) return c;
   c.estimate = r.pose;
   c.num_minima = static_cast<int>(r.minima.size());
