@@ -143,5 +143,25 @@ Report EstimateReport(const EstimateResult& result, int num_measurements) {
   return report;
 }
 
+EstimatorOptions ToEstimatorOptions(InitializerType initializer,
+                                    const RefineOptions& refine) {
+  EstimatorOptions options;
+  options.initializer = initializer;
+  options.second_pass = refine.second_pass;
+  options.outlier_rejection.enabled = refine.outlier_rejection;
+  options.refine = true;
+  options.loss = refine.loss;
+  options.loss_scale = refine.loss_scale;
+  options.compute_covariance = refine.compute_covariance;
+  return options;
+}
+
+bool IsReportable(const EstimateResult& result) {
+  if (result.status.ok()) return true;
+  const bool partial = result.status.code() == StatusCode::kUnobservable ||
+                       result.status.code() == StatusCode::kAmbiguous;
+  return partial && !result.stages.empty();
+}
+
 }  // namespace cli
 }  // namespace rangepose

@@ -40,6 +40,23 @@ Status ToEstimationProblem(const Problem& problem, EstimationProblem* out);
 // "CONVERGENCE") and "iterations".
 Report EstimateReport(const EstimateResult& result, int num_measurements);
 
+// The flags that tune --refine=ceres (defaults: the flags' defaults).
+struct RefineOptions {
+  RobustLossType loss = RobustLossType::kNone;
+  double loss_scale = 2.0;
+  bool compute_covariance = true;
+  bool second_pass = true;
+  bool outlier_rejection = true;
+};
+
+// The estimator options of --refine=ceres with `initializer`.
+EstimatorOptions ToEstimatorOptions(InitializerType initializer,
+                                    const RefineOptions& refine);
+
+// Whether the CLI writes `result` as a report: ok, or ambiguous or
+// unobservable once at least one stage ran (any other status is an error).
+bool IsReportable(const EstimateResult& result);
+
 }  // namespace cli
 }  // namespace rangepose
 

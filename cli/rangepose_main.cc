@@ -292,15 +292,6 @@ bool IsDefault(const char* flag) {
   return !gflags::GetCommandLineFlagInfo(flag, &info) || info.is_default;
 }
 
-// The flags that tune --refine=ceres.
-struct RefineOptions {
-  RobustLossType loss = RobustLossType::kNone;
-  double loss_scale = 2.0;
-  bool compute_covariance = true;
-  bool second_pass = true;
-  bool outlier_rejection = true;
-};
-
 Status ParseRefineOptions(bool refine, RefineOptions* options) {
   if (!refine) {
     const char* flag = FLAGS_loss != "none"         ? "--loss"
@@ -388,22 +379,13 @@ Status SolveWithCeres(const Problem& problem, const RefineOptions& flags,
   EstimationProblem estimation;
   Status status = ToEstimationProblem(problem, &estimation);
   if (!status.ok()) return status;
-  EstimatorOptions options;
-  options.initializer = Initializer();
-  options.second_pass = flags.second_pass;
-  options.outlier_rejection.enabled = flags.outlier_rejection;
-  options.refine = true;
-  options.loss = flags.loss;
-  options.loss_scale = flags.loss_scale;
-  options.compute_covariance = flags.compute_covariance;
-  const EstimateResult result = Estimate(estimation, options);
-  const bool partial = (result.status.code() == StatusCode::kUnobservable ||
-                        result.status.code() == StatusCode::kAmbiguous) &&
-                       !result.stages.empty();
-  if (!result.status.ok() && !partial) return result.status;
+  const InitializerType initializer = Initializer();
+  const EstimateResult result =
+      Estimate(estimation, ToEstimatorOptions(initializer, flags));
+  if (!IsReportable(result)) return result.status;
   *report =
       EstimateReport(result, static_cast<int>(problem.measurements.size()));
-  if (options.initializer == InitializerType::kLinear) {
+  if (initializer == InitializerType::kLinear) {
     // The estimator does not keep the linear method's conditioning; the
     // method is deterministic, so this is the same solve.
     const LinearFiveDistanceResult linear =

@@ -13,7 +13,8 @@
 // ignored). A file replays with
 //   tail -n +2 FILE | rangepose $(head -n 1 FILE) --input=-
 // (without the flag line: rangepose --input=FILE). Run and RunEstimate
-// mirror cli/rangepose_main.cc (SolveInitializerOnly, SolveWithCeres): keep
+// mirror cli/rangepose_main.cc (SolveInitializerOnly, SolveWithCeres; the
+// options and the reportable statuses come from cli/estimate_io.h): keep
 // them in step.
 //
 // Crashes (abort) on what the headers promise never happens: a parse failure
@@ -134,11 +135,7 @@ void CheckReport(const Report& report) {
 struct Flags {
   bool linear = false;
   bool refine = true;
-  RobustLossType loss = RobustLossType::kNone;
-  double loss_scale = 2.0;
-  bool compute_covariance = true;
-  bool second_pass = true;
-  bool outlier_rejection = true;
+  RefineOptions ceres;  // the flags that tune --refine=ceres
 };
 
 // One flag as the CLI accepts it; false for anything it would reject.
@@ -147,15 +144,18 @@ bool ParseFlag(const std::string& flag, Flags* flags) {
   if (flag == "--init=linear") return flags->linear = true, true;
   if (flag == "--refine=ceres") return flags->refine = true, true;
   if (flag == "--refine=none") return flags->refine = false, true;
-  if (flag == "--loss=none") return flags->loss = RobustLossType::kNone, true;
-  if (flag == "--loss=huber") return flags->loss = RobustLossType::kHuber, true;
+  if (flag == "--loss=none")
+    return flags->ceres.loss = RobustLossType::kNone, true;
+  if (flag == "--loss=huber")
+    return flags->ceres.loss = RobustLossType::kHuber, true;
   if (flag == "--loss=cauchy") {
-    return flags->loss = RobustLossType::kCauchy, true;
+    return flags->ceres.loss = RobustLossType::kCauchy, true;
   }
-  if (flag == "--no_covariance") return flags->compute_covariance = false, true;
-  if (flag == "--no_second_pass") return flags->second_pass = false, true;
+  if (flag == "--no_covariance")
+    return flags->ceres.compute_covariance = false, true;
+  if (flag == "--no_second_pass") return flags->ceres.second_pass = false, true;
   if (flag == "--no_outlier_rejection") {
-    return flags->outlier_rejection = false, true;
+    return flags->ceres.outlier_rejection = false, true;
   }
   const std::string prefix = "--loss_scale=";
   if (flag.compare(0, prefix.size(), prefix) == 0) {
@@ -166,7 +166,7 @@ bool ParseFlag(const std::string& flag, Flags* flags) {
         !std::isfinite(scale) || !(scale > 0.0)) {
       return false;
     }
-    flags->loss_scale = scale;
+    flags->ceres.loss_scale = scale;
     return true;
   }
   return false;
@@ -225,20 +225,11 @@ void RunEstimate(const Problem& problem, const Flags& flags) {
           "ToEstimationProblem did not reset its output");
     return CheckFailure(status);
   }
-  EstimatorOptions options;
-  options.initializer =
-      flags.linear ? InitializerType::kLinear : InitializerType::kSdWls;
-  options.second_pass = flags.second_pass;
-  options.outlier_rejection.enabled = flags.outlier_rejection;
-  options.refine = true;
-  options.loss = flags.loss;
-  options.loss_scale = flags.loss_scale;
-  options.compute_covariance = flags.compute_covariance;
-  const EstimateResult result = Estimate(estimation, options);
-  const bool partial = (result.status.code() == StatusCode::kUnobservable ||
-                        result.status.code() == StatusCode::kAmbiguous) &&
-                       !result.stages.empty();
-  if (!result.status.ok() && !partial) return CheckFailure(result.status);
+  const EstimateResult result = Estimate(
+      estimation, ToEstimatorOptions(flags.linear ? InitializerType::kLinear
+                                                  : InitializerType::kSdWls,
+                                     flags.ceres));
+  if (!IsReportable(result)) return CheckFailure(result.status);
   Report report =
       EstimateReport(result, static_cast<int>(problem.measurements.size()));
   if (flags.linear) {
