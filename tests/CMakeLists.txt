@@ -32,6 +32,10 @@ if(TARGET rangepose_solvers)
   endforeach()
   # The wheel-odometry test simulates its data with examples/common.
   target_link_libraries(odometry_estimator_test PRIVATE rangepose_simulation)
+  # The chain refinement is internal to the solvers library.
+  target_link_libraries(chain_refinement_test PRIVATE rangepose_simulation)
+  target_include_directories(chain_refinement_test
+                             PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/CMakeLists.txt)

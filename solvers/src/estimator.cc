@@ -405,11 +405,18 @@ bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
 // odometry chains the far pose blocks converge slowly (Gauss-Newton is
 // linear where ranges constrain them only tangentially), long after the
 // relative pose has settled.
+constexpr double kSettledMahalanobis2 = 1e-5;  // 0.3% of a sd
 class RelativePoseConvergence : public ceres::IterationCallback {
  public:
+  // `information` (may be nullptr): the relative pose's marginal
+  // information; a step whose squared Mahalanobis length under it is below
+  // kSettledMahalanobis2 also counts as small.
   RelativePoseConvergence(const double* relative, double length,
-                          double tolerance)
-      : relative_(relative), length_(length), tolerance_(tolerance) {
+                          double tolerance, const Eigen::Matrix3d* information)
+      : relative_(relative),
+        length_(length),
+        tolerance_(tolerance),
+        information_(information) {
     std::copy(relative, relative + 3, previous_);
   }
   ceres::CallbackReturnType operator()(
@@ -419,10 +426,16 @@ class RelativePoseConvergence : public ceres::IterationCallback {
         std::hypot(relative_[0] - previous_[0], relative_[1] - previous_[1]) /
             length_ +
         std::abs(WrapAngle(relative_[2] - previous_[2]));
+    const Eigen::Vector3d step(relative_[0] - previous_[0],
+                               relative_[1] - previous_[1],
+                               WrapAngle(relative_[2] - previous_[2]));
     std::copy(relative_, relative_ + 3, previous_);
     if (summary.iteration == 0) return ceres::SOLVER_CONTINUE;
+    const bool small = change < tolerance_ ||
+                       (information_ != nullptr &&
+                        step.dot(*information_ * step) < kSettledMahalanobis2);
     // Two small steps in a row, so one lucky step does not stop it.
-    settled_ = change < tolerance_ ? settled_ + 1 : 0;
+    settled_ = small ? settled_ + 1 : 0;
     return settled_ >= 2 ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
                          : ceres::SOLVER_CONTINUE;
   }
@@ -431,6 +444,7 @@ class RelativePoseConvergence : public ceres::IterationCallback {
   const double* relative_;
   double previous_[3];
   double length_, tolerance_;
+  const Eigen::Matrix3d* information_;
   int settled_ = 0;
 };
 
@@ -526,9 +540,12 @@ struct RefinementSolution {
   ceres::Solver::Summary summary;
 };
 
+// `relative_information` (may be nullptr): an estimate of the relative
+// pose's marginal information for the stopping rule.
 Status SolveWindow(const EstimationProblem& input,
                    const EstimatorOptions& options, int count,
-                   std::unique_ptr<Blocks> blocks, RefinementSolution* out) {
+                   std::unique_ptr<Blocks> blocks, RefinementSolution* out,
+                   const Eigen::Matrix3d* relative_information = nullptr) {
   out->blocks = std::move(blocks);
   out->problem = std::make_unique<ceres::Problem>();
   const Status status = BuildProblem(input, options, count, out->blocks.get(),
@@ -559,9 +576,9 @@ Status SolveWindow(const EstimationProblem& input,
     solver_options.trust_region_strategy_type = ceres::DOGLEG;
     solver_options.initial_trust_region_radius = kFullProblemTrustRegionRadius;
   }
-  RelativePoseConvergence convergence(out->blocks->relative,
-                                      LengthScale(input.measurements),
-                                      options.relative_pose_tolerance);
+  RelativePoseConvergence convergence(
+      out->blocks->relative, LengthScale(input.measurements),
+      options.relative_pose_tolerance, relative_information);
   if (input.has_odometry && options.relative_pose_tolerance > 0.0) {
     solver_options.update_state_every_iteration = true;
     solver_options.callbacks.push_back(&convergence);
@@ -965,6 +982,10 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
       variances[i] = input.has_range_covariance ? input.range_covariance(i, i)
                                                 : m.sigma * m.sigma;
     }
+    std::vector<double> sigmas(n);
+    for (int i = 0; i < n; ++i) sigmas[i] = std::sqrt(variances[i]);
+    const std::unique_ptr<ceres::LossFunction> loss(
+        internal::MakeLoss(options.loss, options.loss_scale));
     std::vector<RefinementSolution> full_solutions;
     for (const RefinementSolution& window : solutions) {
       auto blocks = std::make_unique<Blocks>();
@@ -973,12 +994,40 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
       std::vector<Pose2> robot1, robot2;
       internal::SmoothOdometryChains(
           input, variances, RelativePose(*window.blocks), &robot1, &robot2);
+      // Then the O(N) Levenberg-Marquardt on the chains and the relative
+      // pose (independent ranges only); its estimate of the relative pose's
+      // marginal information lets the Ceres solve stop once the relative
+      // pose moves by less than 0.3% of a standard deviation per step.
+      Eigen::Matrix3d chain_information;
+      bool have_chain_information = false;
+      if (!input.has_range_covariance) {
+        internal::ChainRefinementOptions chain_options;
+        chain_options.relative_pose_tolerance = options.relative_pose_tolerance;
+        if (!(options.relative_pose_tolerance > 0.0)) {
+          chain_options.relative_pose_mahalanobis_tolerance = 0.0;
+        }
+        chain_options.length_scale = length;
+        Pose2 relative = RelativePose(*window.blocks);
+        const internal::ChainRefinementSummary chains =
+            internal::RefineOdometryChains(input, sigmas, loss.get(),
+                                           chain_options, &relative, &robot1,
+                                           &robot2);
+        if (chains.ok) {
+          blocks->relative[0] = relative.x;
+          blocks->relative[1] = relative.y;
+          blocks->relative[2] = relative.theta;
+          chain_information = chains.relative_information;
+          have_chain_information = chains.has_relative_information;
+        }
+      }
       for (int k = 0; k < n; ++k) {
         blocks->robot1.push_back({robot1[k].x, robot1[k].y, robot1[k].theta});
         blocks->robot2.push_back({robot2[k].x, robot2[k].y, robot2[k].theta});
       }
       RefinementSolution full;
-      result->status = SolveWindow(input, options, n, std::move(blocks), &full);
+      result->status =
+          SolveWindow(input, options, n, std::move(blocks), &full,
+                      have_chain_information ? &chain_information : nullptr);
       if (!result->status.ok()) return;
       iterations += static_cast<int>(full.summary.iterations.size());
       if (!full.summary.IsSolutionUsable()) {

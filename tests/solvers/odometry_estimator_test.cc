@@ -100,5 +100,45 @@ TEST(OdometryEstimatorTest, ConsistentAndNoWorseThanIgnoringOdometry) {
   EXPECT_LE(median(error), 1.05 * median(error_ignored));
 }
 
+// Long runs (the chains are solved in O(N) before Ceres, which then stops
+// once the relative pose moves by less than 0.3% of a standard
+// deviation per step): the answer is that of a Ceres solve run to its
+// iteration limit with the relative-pose stopping rule off, to well within
+// a tenth of a standard deviation, with a consistent covariance.
+TEST(OdometryEstimatorTest, LongRunsStopNearTheFullyIteratedAnswer) {
+  std::vector<double> nees;
+  for (int seed = 0; seed < 4; ++seed) {
+    SCOPED_TRACE(seed);
+    sim::TwoRobotSimulationOptions options;
+    options.num_measurements = 400 + 200 * seed;
+    options.record_trajectories = false;
+    std::mt19937_64 rng(4200 + seed);
+    sim::TwoRobotSimulation simulation;
+    ASSERT_TRUE(sim::SimulateTwoRobots(options, &rng, &simulation).ok());
+    const EstimateResult fast = Estimate(simulation.problem);
+    EstimatorOptions full_options;
+    full_options.relative_pose_tolerance = 0.0;
+    full_options.solver_options.max_num_iterations = 1000;
+    const EstimateResult full = Estimate(simulation.problem, full_options);
+    ASSERT_TRUE(fast.status.ok()) << fast.status.ToString();
+    ASSERT_TRUE(full.status.ok()) << full.status.ToString();
+    const Eigen::Vector3d d(fast.pose.x - full.pose.x,
+                            fast.pose.y - full.pose.y,
+                            WrapAngle(fast.pose.theta - full.pose.theta));
+    const double distance = std::sqrt(d.dot(full.covariance.ldlt().solve(d)));
+    std::printf(
+        "N = %zu: %d against %d iterations, %.4f sd apart, cost %.3f "
+        "against %.3f\n",
+        simulation.problem.measurements.size(), fast.iterations,
+        full.iterations, distance, fast.cost, full.cost);
+    EXPECT_LT(distance, 0.1);
+    EXPECT_LT((fast.covariance - full.covariance).norm(),
+              0.05 * full.covariance.norm());
+    EXPECT_GE(fast.cost, full.cost - 1e-6 * full.cost);
+    nees.push_back(Nees(fast, simulation.relative_pose));
+  }
+  for (double e : nees) EXPECT_LT(e, 16.3);  // chi2_3 at 0.999
+}
+
 }  // namespace
 }  // namespace rangepose

@@ -114,10 +114,15 @@ struct EstimatorOptions {
   double loss_scale = 2.0;
   // With odometry, the refinement stops once two successive steps move the
   // relative pose by less than this (translation over the ranges' RMS, plus
-  // heading in radians), even if far odometry pose blocks still creep. 0
-  // leaves convergence to solver_options alone. Default 1e-5 (20 um per
-  // step at 2 m ranges; what is left is typically < 1% of a standard
-  // deviation).
+  // heading in radians), or, beyond the first 64 measurements with
+  // independent ranges, by less than 0.3% of its standard deviation (under
+  // the marginal information of the O(N) chain solve that precedes Ceres),
+  // even if far odometry pose blocks still creep. The final cost can then
+  // exceed the optimum's by a few units on long runs (the far chains), while
+  // the relative pose is within 0.1 standard deviation of a fully iterated
+  // solve's (tests/solvers/odometry_estimator_test.cc). 0 turns both rules
+  // off and leaves convergence to solver_options alone. Default 1e-5 (20 um
+  // per step at 2 m ranges).
   double relative_pose_tolerance = 1e-5;
   // Marginal covariance of the relative pose. Default true.
   bool compute_covariance = true;
