@@ -538,6 +538,10 @@ struct RefinementSolution {
   std::unique_ptr<Blocks> blocks;
   std::unique_ptr<ceres::Problem> problem;  // destroyed before the blocks
   ceres::Solver::Summary summary;
+  // The chain solve's marginal information of the relative pose, for the
+  // stopping rule of a later solve (see SolveWindow).
+  bool has_chain_information = false;
+  Eigen::Matrix3d chain_information = Eigen::Matrix3d::Zero();
 };
 
 // `relative_information` (may be nullptr): an estimate of the relative
@@ -863,8 +867,66 @@ void KeepNearOptimal(double threshold, Cost cost, std::vector<T>* items) {
   *items = std::move(kept);
 }
 
-void Refine(const EstimationProblem& input, const EstimatorOptions& options,
+// Ranges rejected by the outlier stage with odometry (see
+// EstimateWithOutlierRejection): kept in the problem with an inflated sigma,
+// and readmitted when the refined solution fits them within `bound` of
+// their own sigma (the RANSAC classification judges them at dead-reckoned
+// positions, so it also rejects a few clean ranges, often the early,
+// informative ones).
+struct Readmission {
+  std::vector<int> rejected;   // ascending
+  std::vector<double> sigmas;  // their own sigmas
+  double bound = 0.0;          // |whitened residual| for an inlier
+};
+
+// The rejected ranges that the solution fits within the bound.
+std::vector<int> Readmitted(const EstimationProblem& input,
+                            const Readmission& readmission,
+                            const Blocks& blocks) {
+  std::vector<int> readmitted;
+  if (blocks.robot1.size() != input.measurements.size()) return readmitted;
+  const Eigen::Vector2d p(blocks.relative[0], blocks.relative[1]);
+  const Eigen::Matrix2d C =
+      Eigen::Rotation2Dd(blocks.relative[2]).toRotationMatrix();
+  for (size_t k = 0; k < readmission.rejected.size(); ++k) {
+    const int i = readmission.rejected[k];
+    const Eigen::Vector2d u(blocks.robot1[i][0], blocks.robot1[i][1]);
+    const Eigen::Vector2d v(blocks.robot2[i][0], blocks.robot2[i][1]);
+    const double r = (input.measurements[i].range - (p + C * v - u).norm()) /
+                     readmission.sigmas[k];
+    if (std::abs(r) <= readmission.bound) readmitted.push_back(i);
+  }
+  return readmitted;
+}
+
+void Refine(const EstimationProblem& original_input,
+            const EstimatorOptions& options, const Readmission* readmission,
             EstimateResult* result) {
+  // With readmitted ranges, the problem with their own sigmas back.
+  EstimationProblem restored;
+  const EstimationProblem* problem_in_use = &original_input;
+  const EstimationProblem& input = original_input;
+  if (readmission != nullptr) result->outliers = readmission->rejected;
+  bool readmission_done = false;
+  // Readmits the rejected ranges that `at` fits; true when any was.
+  auto readmit = [&](const Blocks& at) {
+    readmission_done = true;
+    const std::vector<int> readmitted = Readmitted(input, *readmission, at);
+    result->outliers.clear();
+    std::set_difference(readmission->rejected.begin(),
+                        readmission->rejected.end(), readmitted.begin(),
+                        readmitted.end(), std::back_inserter(result->outliers));
+    if (readmitted.empty()) return false;
+    restored = input;
+    for (size_t k = 0; k < readmission->rejected.size(); ++k) {
+      const int i = readmission->rejected[k];
+      if (std::binary_search(readmitted.begin(), readmitted.end(), i)) {
+        restored.measurements[i].sigma = readmission->sigmas[k];
+      }
+    }
+    problem_in_use = &restored;
+    return true;
+  };
   const auto start = Clock::now();
   const double length = LengthScale(input.measurements);
   // 2 dJ below this: a minimum the data cannot reject (0: only exact ties).
@@ -1024,10 +1086,14 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
         blocks->robot1.push_back({robot1[k].x, robot1[k].y, robot1[k].theta});
         blocks->robot2.push_back({robot2[k].x, robot2[k].y, robot2[k].theta});
       }
+      // Readmission at the best window's chain solve (near the optimum).
+      if (readmission != nullptr && !readmission_done) readmit(*blocks);
       RefinementSolution full;
       result->status =
-          SolveWindow(input, options, n, std::move(blocks), &full,
+          SolveWindow(*problem_in_use, options, n, std::move(blocks), &full,
                       have_chain_information ? &chain_information : nullptr);
+      full.has_chain_information = have_chain_information;
+      full.chain_information = chain_information;
       if (!result->status.ok()) return;
       iterations += static_cast<int>(full.summary.iterations.size());
       if (!full.summary.IsSolutionUsable()) {
@@ -1037,6 +1103,34 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
       full_solutions.push_back(std::move(full));
     }
     solutions = std::move(full_solutions);
+    SortAndMerge(&solutions, length);
+    KeepNearOptimal(
+        threshold,
+        [](const RefinementSolution& s) { return s.summary.final_cost; },
+        &solutions);
+  }
+  // Readmission without a chain solve (N <= kFirstWindow): the ranges the
+  // best solution fits go back in with their own sigmas, and every solution
+  // is solved again from where it is.
+  if (readmission != nullptr && !readmission_done && !solutions.empty() &&
+      readmit(*solutions.front().blocks)) {
+    std::vector<RefinementSolution> resolved;
+    for (const RefinementSolution& solution : solutions) {
+      RefinementSolution again;
+      result->status = SolveWindow(
+          *problem_in_use, options, n,
+          std::make_unique<Blocks>(*solution.blocks), &again,
+          solution.has_chain_information ? &solution.chain_information
+                                         : nullptr);
+      if (!result->status.ok()) return;
+      iterations += static_cast<int>(again.summary.iterations.size());
+      if (!again.summary.IsSolutionUsable()) {
+        failure = again.summary.message;
+        continue;
+      }
+      resolved.push_back(std::move(again));
+    }
+    solutions = std::move(resolved);
     SortAndMerge(&solutions, length);
     KeepNearOptimal(
         threshold,
@@ -1062,7 +1156,7 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
 
   // The best minimum's uncertainty, then the alternatives': those inside the
   // best one's 3-sigma region are the same answer.
-  const Uncertainty u = ComputeUncertainty(input, options, best);
+  const Uncertainty u = ComputeUncertainty(*problem_in_use, options, best);
   result->has_covariance = u.has_covariance;
   result->covariance = u.covariance;
   result->information_eigenvalues = u.eigenvalues;
@@ -1077,7 +1171,7 @@ void Refine(const EstimationProblem& input, const EstimatorOptions& options,
       if (d.dot(u.information * d) < kThreeSigmaMahalanobis2) continue;
     }
     const Uncertainty alternative =
-        ComputeUncertainty(input, options, solutions[k]);
+        ComputeUncertainty(*problem_in_use, options, solutions[k]);
     if (!alternative.observable && unobservable.empty()) {
       unobservable =
           "at a near-optimal alternative minimum, " + alternative.why;
@@ -1120,6 +1214,115 @@ bool IsDiagonal(const Eigen::MatrixXd& R) {
              .maxCoeff() == 0.0;
 }
 
+EstimateResult EstimateWithReadmission(const EstimationProblem& problem,
+                                       const EstimatorOptions& options,
+                                       const Readmission* readmission);
+
+// With odometry the positions u_i, v_i are dead-reckoned, and over a long
+// run they drift far beyond the range noise. So the ranges are judged window
+// by window (kOutlierWindow consecutive measurements), each in the robots'
+// frames at the window's first measurement: there the dead-reckoned
+// positions are precise, and the window's own relative pose absorbs the
+// drift before it. Each range is judged against sigma_eff,i^2 = sigma_i^2 +
+// lmax(P_u,i) + lmax(P_v,i), the most that the position covariances
+// (propagated from the window's first pose, odometry.h) can add along any
+// range direction. O(N). `pose` is the first window's (frames {1}, {2}).
+constexpr int kOutlierWindow = 64;
+
+OutlierRejectionResult RejectOutliersAlongChains(
+    const OdometryData& odo, const std::vector<RangeMeasurement>& ms,
+    const OutlierRejectionOptions& options) {
+  const int n = static_cast<int>(ms.size());
+  OutlierRejectionResult merged;
+  merged.ran = true;
+  merged.whitened_residuals.assign(n, 0.0);
+  for (int a = 0; a < n;) {
+    int b = std::min(n, a + kOutlierWindow);
+    if (n - b < kOutlierWindow / 2) b = n;  // no short last window
+    std::vector<RangeMeasurement> window(ms.begin() + a, ms.begin() + b);
+    OutlierRejectionOptions window_options = options;
+    window_options.effective_sigmas.clear();
+    for (int robot = 0; robot < 2; ++robot) {
+      const std::vector<Pose2>& poses =
+          robot == 0 ? odo.robot1_poses : odo.robot2_poses;
+      const std::vector<Eigen::Matrix3d>& covariances =
+          robot == 0 ? odo.robot1_increment_covariances
+                     : odo.robot2_increment_covariances;
+      const Pose2 anchor_inverse = poses[a].Inverse();
+      Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+      for (int k = a; k < b; ++k) {
+        RangeMeasurement& m = window[k - a];
+        Eigen::Vector2d& position = robot == 0 ? m.u : m.v;
+        position = anchor_inverse.Transform(position);
+        if (robot == 0) {
+          window_options.effective_sigmas.push_back(
+              options.effective_sigmas.empty() ? m.sigma
+                                               : options.effective_sigmas[k]);
+        }
+        if (k > a) {
+          const Eigen::Matrix3d F =
+              OdometryErrorTransition(poses[k - 1], poses[k]);
+          const Eigen::Matrix3d G = OdometryNoiseInput(poses[k - 1]);
+          P = F * P * F.transpose() + G * covariances[k - 1] * G.transpose();
+          P = 0.5 * (P + P.transpose()).eval();
+          const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
+              P.topLeftCorner<2, 2>(), Eigen::EigenvaluesOnly);
+          double& sigma = window_options.effective_sigmas[k - a];
+          sigma =
+              std::sqrt(sigma * sigma + std::max(eig.eigenvalues()(1), 0.0));
+        }
+      }
+    }
+    // Position covariances too large to propagate: these ranges cannot be
+    // judged against dead reckoning, and all stay.
+    const bool judgeable = std::all_of(
+        window_options.effective_sigmas.begin(),
+        window_options.effective_sigmas.end(),
+        [](double sigma) { return std::isfinite(sigma) && sigma > 0.0; });
+    if (!judgeable) {
+      for (int k = a; k < b; ++k) merged.inliers.push_back(k);
+      a = b;
+      continue;
+    }
+    const OutlierRejectionResult r = RejectOutliers(window, window_options);
+    if (!r.status.ok()) {
+      merged.status =
+          Status(r.status.code(), "measurements " + std::to_string(a) + " to " +
+                                      std::to_string(b - 1) + ": " +
+                                      r.status.message());
+      merged.inconsistent = r.inconsistent;
+      return merged;
+    }
+    if (a == 0) {
+      merged.hypothesis = r.hypothesis;
+      merged.pose = r.pose;
+      merged.threshold = r.threshold;
+    }
+    for (int i : r.inliers) merged.inliers.push_back(a + i);
+    for (int i : r.outliers) merged.outliers.push_back(a + i);
+    if (r.ran) {
+      for (int k = a; k < b; ++k) {
+        merged.whitened_residuals[k] = r.whitened_residuals[k - a];
+      }
+    }
+    merged.hypotheses_tried += r.hypotheses_tried;
+    merged.degenerate_subsets += r.degenerate_subsets;
+    merged.poses_scored += r.poses_scored;
+    merged.refits += r.refits;
+    a = b;
+  }
+  std::sort(merged.inliers.begin(), merged.inliers.end());
+  std::sort(merged.outliers.begin(), merged.outliers.end());
+  merged.threshold = InlierThresholdSigmas(options.inlier_probability);
+  return merged;
+}
+
+// With odometry a rejected range keeps its place in the pose chains (the
+// first pose defines the frame, and the chains need a pose at every
+// measurement time) but its sigma becomes this many times the largest
+// range sigma: a weight 1e-6 of any inlier's, nothing to the estimate.
+constexpr double kRejectedSigmaFactor = 1e3;
+
 // Outlier rejection, then the pipeline on the inliers (see
 // EstimatorOptions::outlier_rejection). Input already validated.
 EstimateResult EstimateWithOutlierRejection(const EstimationProblem& problem,
@@ -1133,7 +1336,10 @@ EstimateResult EstimateWithOutlierRejection(const EstimationProblem& problem,
     }
   }
   const OutlierRejectionResult rejection =
-      RejectOutliers(ms, options.outlier_rejection);
+      problem.has_odometry
+          ? RejectOutliersAlongChains(problem.odometry, ms,
+                                      options.outlier_rejection)
+          : RejectOutliers(ms, options.outlier_rejection);
   EstimateResult result;
   if (!rejection.status.ok()) {
     result.status = Status(rejection.status.code(),
@@ -1150,15 +1356,46 @@ EstimateResult EstimateWithOutlierRejection(const EstimationProblem& problem,
   stage.seconds = SecondsSince(start);
 
   EstimationProblem inliers;
-  for (int i : rejection.inliers) inliers.measurements.push_back(ms[i]);
+  if (problem.has_odometry) {
+    inliers = problem;
+    inliers.has_range_covariance = false;  // diagonal: the sigmas in ms
+    inliers.range_covariance.resize(0, 0);
+    inliers.measurements = ms;
+    double largest = 0.0;
+    for (const RangeMeasurement& m : ms) largest = std::max(largest, m.sigma);
+    for (int i : rejection.outliers) {
+      inliers.measurements[i].sigma = kRejectedSigmaFactor * largest;
+    }
+  } else {
+    for (int i : rejection.inliers) inliers.measurements.push_back(ms[i]);
+  }
   EstimatorOptions inner = options;
   inner.outlier_rejection.enabled = false;
-  if (!rejection.outliers.empty() && inner.loss == RobustLossType::kNone) {
+  // Checked on all the ranges with their own sigmas already; the inflated
+  // sigmas would swamp its RMS sigma.
+  if (problem.has_odometry) inner.rigid_formation_sigmas = 0.0;
+  // Without odometry the rejected ranges are dropped and a robust loss
+  // guards against any that were missed. With odometry they stay in with
+  // weight 1e-6 and are readmitted when the solution fits them: over long
+  // runs clean ranges are rejected at the nominal rate (0.1%), so some
+  // always are, and a robust loss would change the estimator on clean data.
+  if (!problem.has_odometry && !rejection.outliers.empty() &&
+      inner.loss == RobustLossType::kNone) {
     inner.loss = RobustLossType::kHuber;
   }
-  result = Estimate(rejection.outliers.empty() ? problem : inliers, inner);
+  if (problem.has_odometry && !rejection.outliers.empty()) {
+    Readmission readmission;
+    readmission.rejected = rejection.outliers;
+    for (int i : rejection.outliers) readmission.sigmas.push_back(ms[i].sigma);
+    readmission.bound = rejection.threshold;
+    result = EstimateWithReadmission(inliers, inner, &readmission);
+    // Refine leaves the ranges still rejected in result.outliers.
+    if (!options.refine) result.outliers = rejection.outliers;
+  } else {
+    result = Estimate(rejection.outliers.empty() ? problem : inliers, inner);
+    result.outliers = rejection.outliers;
+  }
   result.stages.insert(result.stages.begin(), stage);
-  result.outliers = rejection.outliers;
   return result;
 }
 
@@ -1231,8 +1468,13 @@ bool EstimatorOptions::IsValid(std::string* error) const {
   return true;
 }
 
-EstimateResult Estimate(const EstimationProblem& problem,
-                        const EstimatorOptions& options) {
+namespace {
+
+// Estimate, with the outlier stage's rejected ranges up for readmission
+// (nullptr: none).
+EstimateResult EstimateWithReadmission(const EstimationProblem& problem,
+                                       const EstimatorOptions& options,
+                                       const Readmission* readmission) {
   EstimateResult result;
   std::string error;
   if (!options.IsValid(&error)) {
@@ -1259,7 +1501,7 @@ EstimateResult Estimate(const EstimationProblem& problem,
   if (!result.status.ok()) return result;
   const size_t n = problem.measurements.size();
   const OutlierRejectionOptions& rejection = options.outlier_rejection;
-  if (rejection.enabled && !problem.has_odometry &&
+  if (rejection.enabled &&
       n >= static_cast<size_t>(rejection.min_measurements) &&
       (!problem.has_range_covariance || IsDiagonal(problem.range_covariance))) {
     return EstimateWithOutlierRejection(problem, options);
@@ -1284,7 +1526,7 @@ EstimateResult Estimate(const EstimationProblem& problem,
       independent.measurements[i].sigma = std::sqrt(
           R(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)));
     }
-    return Estimate(independent, options);
+    return EstimateWithReadmission(independent, options, readmission);
   }
 
   result.status = Initialize(problem, options, &result);
@@ -1292,8 +1534,15 @@ EstimateResult Estimate(const EstimationProblem& problem,
   if (problem.has_odometry && options.second_pass) {
     SecondPass(problem, options, &result);
   }
-  if (options.refine) Refine(problem, options, &result);
+  if (options.refine) Refine(problem, options, readmission, &result);
   return result;
+}
+
+}  // namespace
+
+EstimateResult Estimate(const EstimationProblem& problem,
+                        const EstimatorOptions& options) {
+  return EstimateWithReadmission(problem, options, nullptr);
 }
 
 }  // namespace rangepose

@@ -319,10 +319,12 @@ TEST(EstimateReport, OdometryExampleRunsTheSecondPass) {
   const EstimateResult result = Estimate(problem);
   ASSERT_TRUE(result.status.ok()) << result.status.ToString();
   const Report report = EstimateReport(result, 8);
-  ASSERT_EQ(report.stages.size(), 3u);
-  EXPECT_EQ(report.stages[0].name, "sdwls");
-  EXPECT_EQ(report.stages[1].name, "sdwls_relinearized");
-  EXPECT_EQ(report.stages[2].name, "refine");
+  ASSERT_EQ(report.stages.size(), 4u);
+  EXPECT_EQ(report.stages[0].name, "outlier_rejection");  // 8 measurements
+  EXPECT_EQ(report.stages[1].name, "sdwls");
+  EXPECT_EQ(report.stages[2].name, "sdwls_relinearized");
+  EXPECT_EQ(report.stages[3].name, "refine");
+  EXPECT_TRUE(result.outliers.empty());
   EXPECT_TRUE(report.has_covariance);
 }
 

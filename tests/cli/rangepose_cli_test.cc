@@ -469,12 +469,16 @@ TEST_F(CliTest, OdometryExampleUsesTheOdometry) {
   const RunResult r = Run("--input=" + Quote(path));
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const json out = ParseStrict(r.out);
-  ExpectRefineOutput(out, {"sdwls", "sdwls_relinearized", "refine"});
+  // The outlier stage runs with odometry too (8 measurements), and rejects
+  // nothing here.
+  ExpectRefineOutput(
+      out, {"outlier_rejection", "sdwls", "sdwls_relinearized", "refine"});
+  EXPECT_EQ(out["outliers"], json::array());
   // Pass 1 uses the ranges only: the same as two_robots.json.
-  ExpectPoseNear(out["stages"][0]["pose"], kSdWlsTwoRobots, 1e-6, 1e-6);
+  ExpectPoseNear(out["stages"][1]["pose"], kSdWlsTwoRobots, 1e-6, 1e-6);
   const Eigen::Matrix3d cov = ExpectCovariance(out);
   const Pose2 pose = ToPose(out["pose"]);
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 1; k < 3; ++k) {
     SCOPED_TRACE(k);
     EXPECT_LT(
         Mahalanobis(Difference(pose, ToPose(out["stages"][k]["pose"])), cov),
@@ -494,7 +498,7 @@ TEST_F(CliTest, OdometryExampleUsesTheOdometry) {
   const RunResult no_second = Run("--no_second_pass --input=" + Quote(path));
   ASSERT_EQ(no_second.exit_code, 0) << no_second.out << no_second.err;
   const json out2 = ParseStrict(no_second.out);
-  ExpectRefineOutput(out2, {"sdwls", "refine"});
+  ExpectRefineOutput(out2, {"outlier_rejection", "sdwls", "refine"});
   EXPECT_LT(Mahalanobis(Difference(ToPose(out2["pose"]), pose), cov), 0.1);
 }
 

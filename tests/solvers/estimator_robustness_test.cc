@@ -284,8 +284,8 @@ TEST(EstimatorOutlierTest,
   EXPECT_LE(false_rejections, 0.02 * kTrials * 16);
 }
 
-// Below min_measurements, with odometry, or when switched off, the stage
-// does not run and nothing is rejected.
+// Below min_measurements or when switched off, the stage does not run and
+// nothing is rejected (with odometry it runs: odometry_estimator_test.cc).
 TEST(EstimatorOutlierTest, StageRunsOnlyWhenItApplies) {
   InstanceOptions opt;
   opt.num_measurements = 7;

@@ -394,8 +394,12 @@ TEST(EstimatorTest, NoiseFreeWithOdometryRecoversTruthAndMarginalCovariance) {
     EXPECT_LT(PositionError(r.pose, oi.truth), 1e-7) << "seed " << 2000 + seed;
     EXPECT_LT(HeadingError(r.pose, oi.truth), 1e-7) << "seed " << 2000 + seed;
     EXPECT_LT(r.cost, 1e-14) << "seed " << 2000 + seed;
-    EXPECT_EQ(StageNames(r), (std::vector<std::string>{
-                                 "sdwls", "sdwls_relinearized", "refine"}));
+    std::vector<std::string> stages = {"sdwls", "sdwls_relinearized", "refine"};
+    if (opt.num_measurements >= 8 && !opt.full_covariance) {  // runs
+      stages.insert(stages.begin(), "outlier_rejection");
+    }
+    EXPECT_EQ(StageNames(r), stages);
+    EXPECT_TRUE(r.outliers.empty());
     ASSERT_TRUE(r.has_covariance);
     EXPECT_TRUE(IsSymmetricPositiveDefinite(r.covariance)) << r.covariance;
     // At the truth every residual is zero: the marginal of (J^T J)^-1 over

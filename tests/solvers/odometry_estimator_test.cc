@@ -12,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "globalinit/outlier_instances.h"
 #include "rangepose/solvers/estimator.h"
 #include "two_robot_simulation.h"
 
@@ -100,6 +101,12 @@ TEST(OdometryEstimatorTest, ConsistentAndNoWorseThanIgnoringOdometry) {
   EXPECT_LE(median(error), 1.05 * median(error_ignored));
 }
 
+double Mahalanobis2(const Pose2& a, const Pose2& b,
+                    const Eigen::Matrix3d& covariance) {
+  const Eigen::Vector3d d(a.x - b.x, a.y - b.y, WrapAngle(a.theta - b.theta));
+  return d.dot(covariance.ldlt().solve(d));
+}
+
 // Long runs (the chains are solved in O(N) before Ceres, which then stops
 // once the relative pose moves by less than 0.3% of a standard
 // deviation per step): the answer is that of a Ceres solve run to its
@@ -120,6 +127,16 @@ TEST(OdometryEstimatorTest, LongRunsStopNearTheFullyIteratedAnswer) {
     full_options.relative_pose_tolerance = 0.0;
     full_options.solver_options.max_num_iterations = 1000;
     const EstimateResult full = Estimate(simulation.problem, full_options);
+    // The outlier stage on clean data: nearly every range stays, and the
+    // answer is that without the stage.
+    EstimatorOptions no_rejection;
+    no_rejection.outlier_rejection.enabled = false;
+    const EstimateResult plain = Estimate(simulation.problem, no_rejection);
+    ASSERT_TRUE(plain.status.ok()) << plain.status.ToString();
+    EXPECT_LE(fast.outliers.size(),
+              0.005 * simulation.problem.measurements.size());
+    EXPECT_LT(std::sqrt(Mahalanobis2(fast.pose, plain.pose, full.covariance)),
+              0.1);
     ASSERT_TRUE(fast.status.ok()) << fast.status.ToString();
     ASSERT_TRUE(full.status.ok()) << full.status.ToString();
     const Eigen::Vector3d d(fast.pose.x - full.pose.x,
@@ -138,6 +155,69 @@ TEST(OdometryEstimatorTest, LongRunsStopNearTheFullyIteratedAnswer) {
     nees.push_back(Nees(fast, simulation.relative_pose));
   }
   for (double e : nees) EXPECT_LT(e, 16.3);  // chi2_3 at 0.999
+}
+
+// Outliers with odometry: 20 measurements 3 s apart (a minute of driving),
+// 20% of the ranges with NLOS errors of +0.5 to +3 m. The ranges are judged
+// against sigma_eff (range noise plus the dead-reckoned positions'
+// uncertainty); the corrupted ones are reported and the answer agrees with
+// the clean data's to within its 3-sigma region. Without the stage the
+// corrupted answers are far off (so the check can fail).
+TEST(OdometryEstimatorTest, NlosRangesAreRejectedWithOdometry) {
+  constexpr int kTrials = 100;
+  int trials = 0, close = 0, close_without = 0, found = 0, corrupted = 0,
+      false_rejections = 0, clean_total = 0, clean_kept = 0;
+  EstimatorOptions off;
+  off.outlier_rejection.enabled = false;
+  for (int seed = 0; seed < kTrials; ++seed) {
+    sim::TwoRobotSimulationOptions options;
+    options.num_measurements = 20;
+    options.record_trajectories = false;
+    std::mt19937_64 rng(5100 + seed);
+    sim::TwoRobotSimulation simulation;
+    ASSERT_TRUE(sim::SimulateTwoRobots(options, &rng, &simulation).ok());
+    const EstimateResult reference = Estimate(simulation.problem);
+    if (!reference.status.ok() || !reference.has_covariance) continue;
+    ++trials;
+    // The clean data lose (almost) nothing to the stage.
+    clean_total += 20;
+    clean_kept += 20 - static_cast<int>(reference.outliers.size());
+    EstimationProblem problem = simulation.problem;
+    const std::vector<int> truth = testing::AddNlosOutliers(
+        &problem.measurements, testing::NlosOptions(), 5100 + seed);
+    const EstimateResult r = Estimate(problem);
+    ASSERT_FALSE(r.stages.empty());
+    EXPECT_EQ(r.stages.front().name, "outlier_rejection");
+    for (int i : truth) {
+      found += std::count(r.outliers.begin(), r.outliers.end(), i) > 0;
+    }
+    for (int i : r.outliers) {
+      false_rejections += std::count(truth.begin(), truth.end(), i) == 0;
+    }
+    corrupted += static_cast<int>(truth.size());
+    if (r.status.ok() || r.status.code() == StatusCode::kAmbiguous) {
+      close +=
+          Mahalanobis2(r.pose, reference.pose, reference.covariance) < 14.16;
+    }
+    const EstimateResult without = Estimate(problem, off);
+    if (without.status.ok() ||
+        without.status.code() == StatusCode::kAmbiguous) {
+      close_without += Mahalanobis2(without.pose, reference.pose,
+                                    reference.covariance) < 14.16;
+    }
+  }
+  std::printf(
+      "[ odometry outliers ] %d trials: %d of %d NLOS ranges rejected, %d "
+      "clean ones rejected; answer within 3 sigma of the clean one in %d "
+      "(without the stage: %d); clean data: %d of %d ranges kept\n",
+      trials, found, corrupted, false_rejections, close, close_without,
+      clean_kept, clean_total);
+  ASSERT_GE(trials, 90);
+  EXPECT_GE(close, 0.95 * trials);
+  EXPECT_LE(close_without, 0.5 * trials);
+  EXPECT_GE(found, 0.93 * corrupted);
+  EXPECT_LE(false_rejections, 0.02 * trials * 16);
+  EXPECT_GE(clean_kept, 0.99 * clean_total);
 }
 
 }  // namespace

@@ -88,10 +88,14 @@ struct EstimatorOptions {
   // (globalinit/outlier_rejection.h, defaults there: on from 8
   // measurements, inliers within 3.29 sigma). The rest of the pipeline runs
   // on the inliers; when any range was rejected the refinement also uses a
-  // robust loss (Huber at loss_scale unless `loss` names one). Runs only
-  // with independent ranges (sigmas or a diagonal range_covariance) and
-  // without odometry (the chained positions' own uncertainty is not yet
-  // folded into the test); otherwise it is skipped. The default differs
+  // robust loss (Huber at loss_scale unless `loss` names one). With
+  // odometry the ranges are judged in windows of 64 measurements, each in
+  // the robots' frames at its first measurement, against the range sigma
+  // plus the dead-reckoned positions' uncertainty since then; a rejected
+  // range keeps its place in the pose chains with weight 1e-6 and is
+  // readmitted when the refined solution fits it within the inlier bound
+  // (no robust loss is added). Runs only with independent ranges (sigmas or
+  // a diagonal range_covariance); otherwise it is skipped. The default differs
   // from OutlierRejectionOptions' own in one field: refit = kGaussNewton
   // (SD-WLS runs on the inliers right after, so its refit would be spent
   // twice; same classification at a third of the time).
