@@ -220,5 +220,45 @@ TEST(OdometryEstimatorTest, NlosRangesAreRejectedWithOdometry) {
   EXPECT_GE(clean_kept, 0.99 * clean_total);
 }
 
+// The same over long runs (300 measurements, 15 minutes, five windows of
+// the outlier stage): 10% NLOS ranges.
+TEST(OdometryEstimatorTest, NlosRangesAreRejectedOverLongRuns) {
+  int found = 0, corrupted = 0, false_rejections = 0, close = 0;
+  constexpr int kTrials = 12;
+  for (int seed = 0; seed < kTrials; ++seed) {
+    SCOPED_TRACE(seed);
+    sim::TwoRobotSimulationOptions options;
+    options.num_measurements = 300;
+    options.record_trajectories = false;
+    std::mt19937_64 rng(5300 + seed);
+    sim::TwoRobotSimulation simulation;
+    ASSERT_TRUE(sim::SimulateTwoRobots(options, &rng, &simulation).ok());
+    const EstimateResult reference = Estimate(simulation.problem);
+    ASSERT_TRUE(reference.status.ok()) << reference.status.ToString();
+    EstimationProblem problem = simulation.problem;
+    testing::NlosOptions nlos;
+    nlos.fraction = 0.1;
+    const std::vector<int> truth =
+        testing::AddNlosOutliers(&problem.measurements, nlos, 5300 + seed);
+    const EstimateResult r = Estimate(problem);
+    ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+    for (int i : truth) {
+      found += std::count(r.outliers.begin(), r.outliers.end(), i) > 0;
+    }
+    for (int i : r.outliers) {
+      false_rejections += std::count(truth.begin(), truth.end(), i) == 0;
+    }
+    corrupted += static_cast<int>(truth.size());
+    close += Mahalanobis2(r.pose, reference.pose, reference.covariance) < 14.16;
+  }
+  std::printf(
+      "[ long-run outliers ] %d trials: %d of %d NLOS ranges rejected, %d "
+      "clean ones rejected; answer within 3 sigma of the clean one in %d\n",
+      kTrials, found, corrupted, false_rejections, close);
+  EXPECT_GE(found, 0.9 * corrupted);
+  EXPECT_LE(false_rejections, 0.01 * kTrials * 270);
+  EXPECT_GE(close, kTrials - 1);
+}
+
 }  // namespace
 }  // namespace rangepose

@@ -89,7 +89,7 @@ struct EstimatorOptions {
   // measurements, inliers within 3.29 sigma). The rest of the pipeline runs
   // on the inliers; when any range was rejected the refinement also uses a
   // robust loss (Huber at loss_scale unless `loss` names one). With
-  // odometry the ranges are judged in windows of 64 measurements, each in
+  // odometry the ranges are judged in windows of 32 measurements, each in
   // the robots' frames at its first measurement, against the range sigma
   // plus the dead-reckoned positions' uncertainty since then; a rejected
   // range keeps its place in the pose chains with weight 1e-6 and is
