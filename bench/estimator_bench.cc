@@ -236,7 +236,10 @@ const GlobalRates& GetGlobalRates(int n) {
           MultiStartCeres(ms, g, g, /*keep_finals=*/true);
       candidates.insert(candidates.end(), r.finals.begin(), r.finals.end());
     }
-    if (est.status.ok()) candidates.push_back(est.pose);
+    // Ambiguous answers carry a pose too: the best of the listed minima.
+    const bool answered =
+        est.status.ok() || est.status.code() == StatusCode::kAmbiguous;
+    if (answered) candidates.push_back(est.pose);
     if (candidates.empty()) continue;
     Pose2 optimum = candidates.front();
     double optimal_cost = WlsCost(ms, optimum);
@@ -247,7 +250,7 @@ const GlobalRates& GetGlobalRates(int n) {
         optimum = c;
       }
     }
-    if (est.status.ok() && Reaches(ms, est.pose, optimum, optimal_cost)) {
+    if (answered && Reaches(ms, est.pose, optimum, optimal_cost)) {
       ++estimate;
     }
     for (const auto& [g, r] : grids) {
