@@ -662,14 +662,18 @@ Status CheckRigidFormation(const EstimationProblem& problem,
     variance += problem.has_range_covariance ? problem.range_covariance(k, k)
                                              : ms[i].sigma * ms[i].sigma;
   }
-  const double sigma = std::sqrt(variance / static_cast<double>(ms.size()));
-  const double residual = RigidFormationResidual(ms);
+  const double count = static_cast<double>(ms.size());
+  const double sigma = std::sqrt(variance / count);
+  // The departure from the rigid fit in total (root of the sum of squares),
+  // which is what the bearing's information grows with.
+  const double residual = RigidFormationResidual(ms) * std::sqrt(count);
   if (residual < options.rigid_formation_sigmas * sigma) {
-    char buffer[160];
+    char buffer[200];
     std::snprintf(buffer, sizeof(buffer),
                   "the robots moved in rigid formation (u_i = R v_i + t up to "
-                  "%.3g m RMS, below %.3g range sigmas of %.3g m)",
-                  residual, options.rigid_formation_sigmas, sigma);
+                  "%.3g m in total over the %zu measurements, below %.3g "
+                  "range sigmas of %.3g m)",
+                  residual, ms.size(), options.rigid_formation_sigmas, sigma);
     return Status::Unobservable(
         std::string(buffer) +
         ": the ranges do not determine the translation (the bearing from "
@@ -1232,9 +1236,11 @@ EstimateResult EstimateWithReadmission(const EstimationProblem& problem,
 // longer ones give RANSAC more ranges and motion per window.
 constexpr int kOutlierWindow = 32;
 
+// `unjudged_windows`: windows without a consensus, whose ranges all stay.
 OutlierRejectionResult RejectOutliersAlongChains(
     const OdometryData& odo, const std::vector<RangeMeasurement>& ms,
-    const OutlierRejectionOptions& options) {
+    const OutlierRejectionOptions& options, int* unjudged_windows) {
+  *unjudged_windows = 0;
   const int n = static_cast<int>(ms.size());
   OutlierRejectionResult merged;
   merged.ran = true;
@@ -1288,10 +1294,13 @@ OutlierRejectionResult RejectOutliersAlongChains(
       continue;
     }
     const OutlierRejectionResult r = RejectOutliers(window, window_options);
-    if (!r.status.ok() && r.inconsistent && r.poses_scored == 0) {
-      // No triple had a real minimal solution (e.g. too little motion
-      // within the window): nothing to judge by; all stay.
+    if (!r.status.ok() && r.inconsistent) {
+      // No consensus in this window: too little motion in it for the
+      // minimal solutions, or many outliers. The ranges cannot be judged
+      // here; all stay, and the caller bounds their influence with a robust
+      // loss (a whole run is not refused for one window).
       for (int k = a; k < b; ++k) merged.inliers.push_back(k);
+      ++*unjudged_windows;
       a = b;
       continue;
     }
@@ -1300,7 +1309,6 @@ OutlierRejectionResult RejectOutliersAlongChains(
           Status(r.status.code(), "measurements " + std::to_string(a) + " to " +
                                       std::to_string(b - 1) + ": " +
                                       r.status.message());
-      merged.inconsistent = r.inconsistent;
       return merged;
     }
     if (a == 0) {
@@ -1345,12 +1353,21 @@ EstimateResult EstimateWithOutlierRejection(const EstimationProblem& problem,
       ms[i].sigma = std::sqrt(problem.range_covariance(k, k));
     }
   }
+  int unjudged_windows = 0;
   const OutlierRejectionResult rejection =
-      problem.has_odometry
-          ? RejectOutliersAlongChains(problem.odometry, ms,
-                                      options.outlier_rejection)
-          : RejectOutliers(ms, options.outlier_rejection);
+      problem.has_odometry ? RejectOutliersAlongChains(
+                                 problem.odometry, ms,
+                                 options.outlier_rejection, &unjudged_windows)
+                           : RejectOutliers(ms, options.outlier_rejection);
   EstimateResult result;
+  if (!rejection.status.ok() && rejection.inconsistent &&
+      rejection.poses_scored == 0) {
+    // No triple has a real minimal solution: degenerate motion rather than
+    // outliers; the pipeline's own checks say what is wrong.
+    EstimatorOptions inner = options;
+    inner.outlier_rejection.enabled = false;
+    return Estimate(problem, inner);
+  }
   if (!rejection.status.ok()) {
     result.status = Status(rejection.status.code(),
                            "outlier rejection: " + rejection.status.message());
@@ -1388,8 +1405,10 @@ EstimateResult EstimateWithOutlierRejection(const EstimationProblem& problem,
   // guards against any that were missed. With odometry they stay in with
   // weight 1e-6 and are readmitted when the solution fits them: over long
   // runs clean ranges are rejected at the nominal rate (0.1%), so some
-  // always are, and a robust loss would change the estimator on clean data.
-  if (!problem.has_odometry && !rejection.outliers.empty() &&
+  // always are, and a robust loss would change the estimator on clean data;
+  // only windows without a consensus (unjudged) bring the robust loss in.
+  if (((!problem.has_odometry && !rejection.outliers.empty()) ||
+       unjudged_windows > 0) &&
       inner.loss == RobustLossType::kNone) {
     inner.loss = RobustLossType::kHuber;
   }
