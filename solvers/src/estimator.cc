@@ -662,18 +662,14 @@ Status CheckRigidFormation(const EstimationProblem& problem,
     variance += problem.has_range_covariance ? problem.range_covariance(k, k)
                                              : ms[i].sigma * ms[i].sigma;
   }
-  const double count = static_cast<double>(ms.size());
-  const double sigma = std::sqrt(variance / count);
-  // The departure from the rigid fit in total (root of the sum of squares),
-  // which is what the bearing's information grows with.
-  const double residual = RigidFormationResidual(ms) * std::sqrt(count);
+  const double sigma = std::sqrt(variance / static_cast<double>(ms.size()));
+  const double residual = RigidFormationResidual(ms);
   if (residual < options.rigid_formation_sigmas * sigma) {
-    char buffer[200];
+    char buffer[160];
     std::snprintf(buffer, sizeof(buffer),
                   "the robots moved in rigid formation (u_i = R v_i + t up to "
-                  "%.3g m in total over the %zu measurements, below %.3g "
-                  "range sigmas of %.3g m)",
-                  residual, ms.size(), options.rigid_formation_sigmas, sigma);
+                  "%.3g m RMS, below %.3g range sigmas of %.3g m)",
+                  residual, options.rigid_formation_sigmas, sigma);
     return Status::Unobservable(
         std::string(buffer) +
         ": the ranges do not determine the translation (the bearing from "

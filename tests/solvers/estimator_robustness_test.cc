@@ -186,6 +186,53 @@ TEST(EstimatorDegeneracyTest, NearRigidFormationIsUnobservable) {
   }
 }
 
+// Near rigid formation over many measurements (N = 40): departures from a
+// rigid fit of 0.7 range sigma RMS are refused as a rigid formation,
+// although 4.5 sigma in total (tried: judged by the information instead,
+// 30 of 30 got a covariance and only 10 held the truth in their 0.999
+// region); at 2.8 sigma RMS a confident answer holds the truth.
+TEST(EstimatorDegeneracyTest, NearRigidFormationOverManyMeasurements) {
+  std::mt19937_64 rng(6);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (const double departure : {0.025, 0.1}) {  // m per axis
+    int refused = 0, answered = 0, inside = 0;
+    for (int seed = 0; seed < 30; ++seed) {
+      InstanceOptions opt;
+      opt.num_measurements = 40;
+      opt.sigma = 0.05;
+      const Instance inst = GenerateInstance(opt, 8100 + seed);
+      EstimationProblem problem;
+      problem.measurements = inst.measurements;
+      const Eigen::Vector2d offset =
+          inst.truth.Transform(problem.measurements[0].v) -
+          problem.measurements[0].u;
+      for (RangeMeasurement& m : problem.measurements) {
+        m.v = inst.truth.Inverse().Transform(m.u + offset) +
+              departure * DrawVector2(normal, rng);
+        m.range = (inst.truth.Transform(m.v) - m.u).norm() + 0.05 * normal(rng);
+      }
+      const EstimateResult r = Estimate(problem);
+      refused +=
+          r.status.message().find("rigid formation") != std::string::npos;
+      if ((r.status.ok() || r.status.code() == StatusCode::kAmbiguous) &&
+          r.has_covariance) {
+        ++answered;
+        inside += Mahalanobis2(r.pose, inst.truth, r.covariance) < 16.27;
+      }
+    }
+    std::printf(
+        "[ near rigid, N = 40, %.3f m per axis ] %d of 30 refused as "
+        "rigid, %d answered, truth inside the 0.999 region in %d\n",
+        departure, refused, answered, inside);
+    if (departure < 0.05) {
+      EXPECT_EQ(refused, 30);
+    } else {
+      EXPECT_GE(answered, 20);
+      EXPECT_GE(inside, 0.9 * answered);
+    }
+  }
+}
+
 // Robot 2 moves only millimetres against 5 cm range noise: the heading is
 // not determined to better than tens of degrees, so no answer is given.
 TEST(EstimatorDegeneracyTest, TooLittleMotionForTheNoiseIsUnobservable) {

@@ -146,14 +146,10 @@ struct EstimatorOptions {
   // off. Default 0.5.
   double max_standard_deviation = 0.5;
   // Unobservable when both robots moved in rigid formation: the best 2-D
-  // rigid fit u_i ~ R v_i + t leaves a residual, in total over all
-  // measurements (root of the summed squares), below this many range sigmas
-  // (RMS). The ranges are then all nearly the same function of one bearing,
+  // rigid fit u_i ~ R v_i + t leaves an RMS residual below this many range
+  // sigmas (RMS). The ranges are then all the same function of one bearing,
   // which they do not determine (and the polynomial system (13)
-  // degenerates). In total, not per measurement: many measurements of a
-  // small departure from rigid motion still determine the bearing, and the
-  // information-based check after the refinement judges those. 0 switches
-  // it off. Default 1.0.
+  // degenerates). 0 switches it off. Default 1.0.
   double rigid_formation_sigmas = 1.0;
   // Passed to ceres::Solve; defaults: DENSE_QR (left at DENSE_QR, it becomes
   // SPARSE_NORMAL_CHOLESKY for problems with odometry and more than 50
