@@ -1015,6 +1015,24 @@ void Refine(const EstimationProblem& original_input,
   std::vector<RefinementSolution> solutions;
   int iterations = 0;
   std::string failure;
+  // Keeps a solve whose solution Ceres calls usable.
+  auto keep_usable = [&](RefinementSolution&& solved,
+                         std::vector<RefinementSolution>* kept) {
+    iterations += static_cast<int>(solved.summary.iterations.size());
+    if (!solved.summary.IsSolutionUsable()) {
+      failure = solved.summary.message;
+      return;
+    }
+    kept->push_back(std::move(solved));
+  };
+  // Best first, repeats merged, only those within the ambiguity threshold.
+  auto rank_solutions = [&](std::vector<RefinementSolution>* ranked) {
+    SortAndMerge(ranked, length);
+    KeepNearOptimal(
+        threshold,
+        [](const RefinementSolution& s) { return s.summary.final_cost; },
+        ranked);
+  };
   for (const Pose2& initial : starts) {
     auto blocks = std::make_unique<Blocks>();
     blocks->relative[0] = initial.x;
@@ -1025,18 +1043,9 @@ void Refine(const EstimationProblem& original_input,
     result->status =
         SolveWindow(input, options, count, std::move(blocks), &candidate);
     if (!result->status.ok()) return;
-    iterations += static_cast<int>(candidate.summary.iterations.size());
-    if (!candidate.summary.IsSolutionUsable()) {
-      failure = candidate.summary.message;
-      continue;
-    }
-    solutions.push_back(std::move(candidate));
+    keep_usable(std::move(candidate), &solutions);
   }
-  SortAndMerge(&solutions, length);
-  KeepNearOptimal(
-      threshold,
-      [](const RefinementSolution& s) { return s.summary.final_cost; },
-      &solutions);
+  rank_solutions(&solutions);
   if (!solutions.empty() && count < n) {
     std::vector<double> variances(n);
     for (int i = 0; i < n; ++i) {
@@ -1095,19 +1104,10 @@ void Refine(const EstimationProblem& original_input,
       full.has_chain_information = have_chain_information;
       full.chain_information = chain_information;
       if (!result->status.ok()) return;
-      iterations += static_cast<int>(full.summary.iterations.size());
-      if (!full.summary.IsSolutionUsable()) {
-        failure = full.summary.message;
-        continue;
-      }
-      full_solutions.push_back(std::move(full));
+      keep_usable(std::move(full), &full_solutions);
     }
     solutions = std::move(full_solutions);
-    SortAndMerge(&solutions, length);
-    KeepNearOptimal(
-        threshold,
-        [](const RefinementSolution& s) { return s.summary.final_cost; },
-        &solutions);
+    rank_solutions(&solutions);
   }
   // Readmission without a chain solve (N <= kFirstWindow): the ranges the
   // best solution fits go back in with their own sigmas, and every solution
@@ -1123,19 +1123,10 @@ void Refine(const EstimationProblem& original_input,
           solution.has_chain_information ? &solution.chain_information
                                          : nullptr);
       if (!result->status.ok()) return;
-      iterations += static_cast<int>(again.summary.iterations.size());
-      if (!again.summary.IsSolutionUsable()) {
-        failure = again.summary.message;
-        continue;
-      }
-      resolved.push_back(std::move(again));
+      keep_usable(std::move(again), &resolved);
     }
     solutions = std::move(resolved);
-    SortAndMerge(&solutions, length);
-    KeepNearOptimal(
-        threshold,
-        [](const RefinementSolution& s) { return s.summary.final_cost; },
-        &solutions);
+    rank_solutions(&solutions);
   }
   if (solutions.empty()) {
     result->status = Status::SolverFailure(
