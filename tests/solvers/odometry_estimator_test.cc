@@ -260,5 +260,53 @@ TEST(OdometryEstimatorTest, NlosRangesAreRejectedOverLongRuns) {
   EXPECT_GE(close, kTrials - 1);
 }
 
+// 80% NLOS in the middle one of the outlier stage's three windows: the run
+// is not refused (a window without a consensus keeps its ranges under a
+// Huber loss; one that finds a consensus rejects what it can), the other
+// windows' outliers are still rejected, and the answer stays within 3 sigma
+// of the clean data's.
+TEST(OdometryEstimatorTest, HeavyOutliersInOneWindowDoNotRefuseTheRun) {
+  int answered = 0, close = 0, found_elsewhere = 0, corrupted_elsewhere = 0;
+  constexpr int kTrials = 10;
+  for (int seed = 0; seed < kTrials; ++seed) {
+    SCOPED_TRACE(seed);
+    sim::TwoRobotSimulationOptions options;
+    options.num_measurements = 96;
+    options.record_trajectories = false;
+    std::mt19937_64 rng(5500 + seed);
+    sim::TwoRobotSimulation simulation;
+    ASSERT_TRUE(sim::SimulateTwoRobots(options, &rng, &simulation).ok());
+    const EstimateResult reference = Estimate(simulation.problem);
+    ASSERT_TRUE(reference.status.ok()) << reference.status.ToString();
+    EstimationProblem problem = simulation.problem;
+    std::uniform_real_distribution<double> error(0.5, 3.0);
+    for (int i = 32; i < 64; ++i) {
+      if (i % 5 < 4) problem.measurements[i].range += error(rng);  // 80%
+    }
+    const std::vector<int> elsewhere = {5, 17, 70, 88};
+    for (int i : elsewhere) problem.measurements[i].range += error(rng);
+    const EstimateResult r = Estimate(problem);
+    ASSERT_FALSE(r.stages.empty());
+    EXPECT_EQ(r.stages.front().name, "outlier_rejection");
+    if (!(r.status.ok() || r.status.code() == StatusCode::kAmbiguous)) {
+      ADD_FAILURE() << r.status.ToString();
+      continue;
+    }
+    ++answered;
+    for (int i : elsewhere) {
+      found_elsewhere += std::count(r.outliers.begin(), r.outliers.end(), i);
+    }
+    corrupted_elsewhere += static_cast<int>(elsewhere.size());
+    close += Mahalanobis2(r.pose, reference.pose, reference.covariance) < 14.16;
+  }
+  std::printf(
+      "[ 80% NLOS in one window ] %d of %d answered; outliers of the other "
+      "windows rejected: %d of %d; within 3 sigma of the clean answer: %d\n",
+      answered, kTrials, found_elsewhere, corrupted_elsewhere, close);
+  EXPECT_EQ(answered, kTrials);
+  EXPECT_GE(found_elsewhere, 0.8 * corrupted_elsewhere);
+  EXPECT_GE(close, kTrials - 1);
+}
+
 }  // namespace
 }  // namespace rangepose
