@@ -94,7 +94,9 @@ struct EstimatorOptions {
   // plus the dead-reckoned positions' uncertainty since then; a rejected
   // range keeps its place in the pose chains with weight 1e-6 and is
   // readmitted when the refined solution fits it within the inlier bound
-  // (no robust loss is added). Runs only with independent ranges (sigmas or
+  // (no robust loss is added, except that a window without a consensus
+  // keeps all its ranges under the Huber loss). Runs only with independent
+  // ranges (sigmas or
   // a diagonal range_covariance); otherwise it is skipped. The default differs
   // from OutlierRejectionOptions' own in one field: refit = kGaussNewton
   // (SD-WLS runs on the inliers right after, so its refit would be spent
