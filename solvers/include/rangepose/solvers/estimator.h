@@ -96,11 +96,11 @@ struct EstimatorOptions {
   // readmitted when the refined solution fits it within the inlier bound
   // (no robust loss is added, except that a window without a consensus
   // keeps all its ranges under the Huber loss). Runs only with independent
-  // ranges (sigmas or
-  // a diagonal range_covariance); otherwise it is skipped. The default differs
-  // from OutlierRejectionOptions' own in one field: refit = kGaussNewton
-  // (SD-WLS runs on the inliers right after, so its refit would be spent
-  // twice; same classification at a third of the time).
+  // ranges (sigmas or a diagonal range_covariance); otherwise it is skipped.
+  // The default differs from OutlierRejectionOptions' own in one field:
+  // refit = kGaussNewton (SD-WLS runs on the inliers right after, so its
+  // refit would be spent twice; same classification at a third of the
+  // time).
   OutlierRejectionOptions outlier_rejection = DefaultOutlierRejection();
   // Pass 1. Default kSdWls (the global optimum of (13)).
   InitializerType initializer = InitializerType::kSdWls;
