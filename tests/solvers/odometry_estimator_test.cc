@@ -300,7 +300,7 @@ TEST(OdometryEstimatorTest, HeavyOutliersInOneWindowDoNotRefuseTheRun) {
     close += Mahalanobis2(r.pose, reference.pose, reference.covariance) < 14.16;
   }
   std::printf(
-      "[ 80% NLOS in one window ] %d of %d answered; outliers of the other "
+      "[ 80%% NLOS in one window ] %d of %d answered; outliers of the other "
       "windows rejected: %d of %d; within 3 sigma of the clean answer: %d\n",
       answered, kTrials, found_elsewhere, corrupted_elsewhere, close);
   EXPECT_EQ(answered, kTrials);
