@@ -538,10 +538,6 @@ struct RefinementSolution {
   std::unique_ptr<Blocks> blocks;
   std::unique_ptr<ceres::Problem> problem;  // destroyed before the blocks
   ceres::Solver::Summary summary;
-  // The chain solve's marginal information of the relative pose, for the
-  // stopping rule of a later solve (see SolveWindow).
-  bool has_chain_information = false;
-  Eigen::Matrix3d chain_information = Eigen::Matrix3d::Zero();
 };
 
 // `relative_information` (may be nullptr): an estimate of the relative
@@ -899,13 +895,11 @@ std::vector<int> Readmitted(const EstimationProblem& input,
   return readmitted;
 }
 
-void Refine(const EstimationProblem& original_input,
-            const EstimatorOptions& options, const Readmission* readmission,
-            EstimateResult* result) {
+void Refine(const EstimationProblem& input, const EstimatorOptions& options,
+            const Readmission* readmission, EstimateResult* result) {
   // With readmitted ranges, the problem with their own sigmas back.
   EstimationProblem restored;
-  const EstimationProblem* problem_in_use = &original_input;
-  const EstimationProblem& input = original_input;
+  const EstimationProblem* problem_in_use = &input;
   if (readmission != nullptr) result->outliers = readmission->rejected;
   bool readmission_done = false;
   // Readmits the rejected ranges that `at` fits; true when any was.
@@ -1101,8 +1095,6 @@ void Refine(const EstimationProblem& original_input,
       result->status =
           SolveWindow(*problem_in_use, options, n, std::move(blocks), &full,
                       have_chain_information ? &chain_information : nullptr);
-      full.has_chain_information = have_chain_information;
-      full.chain_information = chain_information;
       if (!result->status.ok()) return;
       keep_usable(std::move(full), &full_solutions);
     }
@@ -1117,11 +1109,9 @@ void Refine(const EstimationProblem& original_input,
     std::vector<RefinementSolution> resolved;
     for (const RefinementSolution& solution : solutions) {
       RefinementSolution again;
-      result->status = SolveWindow(
-          *problem_in_use, options, n,
-          std::make_unique<Blocks>(*solution.blocks), &again,
-          solution.has_chain_information ? &solution.chain_information
-                                         : nullptr);
+      result->status =
+          SolveWindow(*problem_in_use, options, n,
+                      std::make_unique<Blocks>(*solution.blocks), &again);
       if (!result->status.ok()) return;
       keep_usable(std::move(again), &resolved);
     }
