@@ -56,35 +56,21 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 include(GNUInstallDirs)
 
+find_package(Ceres 2.0 REQUIRED)
+add_subdirectory(core)
 add_subdirectory(globalinit)
-# Ceres-backed layers (they join rangepose::rangepose as they land).
-set(RANGEPOSE_WITH_CERES OFF)
-if(EXISTS ${PROJECT_SOURCE_DIR}/cost_functions/CMakeLists.txt)
-  find_package(Ceres 2.0 REQUIRED)
-  set(RANGEPOSE_WITH_CERES ON)
-  add_subdirectory(cost_functions)
-  if(EXISTS ${PROJECT_SOURCE_DIR}/solvers/CMakeLists.txt)
-    add_subdirectory(solvers)
-  endif()
-endif()
+add_subdirectory(cost_functions)
+add_subdirectory(solvers)
 
-# rangepose::rangepose: the whole library. The Ceres-backed layers
-# (cost_functions/, solvers/) join it as they land.
+# rangepose::rangepose: the whole library.
 add_library(rangepose INTERFACE)
 add_library(rangepose::rangepose ALIAS rangepose)
-target_link_libraries(rangepose INTERFACE rangepose_globalinit)
-set(_rangepose_installed_targets rangepose rangepose_globalinit)
-set(_rangepose_header_dirs globalinit/include/rangepose)
-if(TARGET rangepose_cost_functions)
-  target_link_libraries(rangepose INTERFACE rangepose_cost_functions)
-  list(APPEND _rangepose_installed_targets rangepose_cost_functions)
-  list(APPEND _rangepose_header_dirs cost_functions/include/rangepose)
-endif()
-if(TARGET rangepose_solvers)
-  target_link_libraries(rangepose INTERFACE rangepose_solvers)
-  list(APPEND _rangepose_installed_targets rangepose_solvers)
-  list(APPEND _rangepose_header_dirs solvers/include/rangepose)
-endif()
+target_link_libraries(rangepose INTERFACE rangepose_core rangepose_globalinit
+  rangepose_cost_functions rangepose_solvers)
+set(_rangepose_installed_targets rangepose rangepose_core rangepose_globalinit
+  rangepose_cost_functions rangepose_solvers)
+set(_rangepose_header_dirs core/include/rangepose globalinit/include/rangepose
+  cost_functions/include/rangepose solvers/include/rangepose)
 
 add_subdirectory(tools)
 
@@ -108,10 +94,6 @@ if(RANGEPOSE_BUILD_FUZZERS)
     message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs "
       "-DRANGEPOSE_SANITIZE=ON (the fuzzers run under ASan and UBSan)")
   endif()
-  if(NOT TARGET rangepose_solvers)
-    message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs the Ceres layers "
-      "(cost_functions/, solvers/)")
-  endif()
   if(NOT TARGET rangepose_cli_estimate)
     find_package(nlohmann_json 3 REQUIRED)
     find_package(gflags REQUIRED)
@@ -121,8 +103,8 @@ if(RANGEPOSE_BUILD_FUZZERS)
 endif()
 # rangepose_simulation (examples/common): the two-robot simulator shared by
 # the examples, the tests and the benchmarks, built whenever any of them is.
-if(TARGET rangepose_solvers AND (RANGEPOSE_BUILD_EXAMPLES OR
-   RANGEPOSE_BUILD_TESTS OR RANGEPOSE_BUILD_BENCHMARKS))
+if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS OR
+   RANGEPOSE_BUILD_BENCHMARKS)
   add_subdirectory(examples/common)
 endif()
 if(RANGEPOSE_BUILD_EXAMPLES)
@@ -167,7 +149,8 @@ install(TARGETS ${_rangepose_installed_targets}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 foreach(dir ${_rangepose_header_dirs})
-  install(DIRECTORY ${dir} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY ${dir} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          FILES_MATCHING PATTERN "*.h")
 endforeach()
 set(RANGEPOSE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rangepose)
 install(EXPORT rangeposeTargets NAMESPACE rangepose::

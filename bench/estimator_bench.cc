@@ -55,8 +55,8 @@
 
 #include "globalinit/test_instances.h"
 #include "rangepose/cost_functions/range_residual.h"
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 
 #ifdef RANGEPOSE_BENCH_HAVE_SIMULATION

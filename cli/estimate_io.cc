@@ -55,8 +55,8 @@ Status ToEstimationProblemImpl(const Problem& problem, EstimationProblem* out) {
       return Status::InvalidArgument(At(i) + ".pose1: missing" + why);
     if (!m.has_pose2)
       return Status::InvalidArgument(At(i) + ".pose2: missing" + why);
-    odo.robot1_poses.push_back(m.pose1);
-    odo.robot2_poses.push_back(m.pose2);
+    odo.chains[0].poses.push_back(m.pose1);
+    odo.chains[1].poses.push_back(m.pose2);
     if (i == 0) continue;
     for (int k = 1; k <= 2; ++k) {
       const std::string field = At(i) + ".odom" + std::to_string(k) + "_cov";
@@ -71,8 +71,8 @@ Status ToEstimationProblemImpl(const Problem& problem, EstimationProblem* out) {
             " (the Ceres refinement needs a positive definite increment "
             "covariance)");
       }
-      (k == 1 ? odo.robot1_increment_covariances
-              : odo.robot2_increment_covariances)
+      (k == 1 ? odo.chains[0].increment_covariances
+              : odo.chains[1].increment_covariances)
           .push_back(cov);
     }
   }

@@ -21,7 +21,7 @@
 #define RANGEPOSE_CLI_ESTIMATE_IO_H_
 
 #include "json_io.h"
-#include "rangepose/globalinit/status.h"
+#include "rangepose/core/status.h"
 #include "rangepose/solvers/estimator.h"
 
 namespace rangepose {

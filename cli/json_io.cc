@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 
 namespace rangepose {
 namespace cli {

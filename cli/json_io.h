@@ -82,8 +82,8 @@
 
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 namespace cli {

@@ -17,7 +17,7 @@
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/squared_distance_model.h"
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 #include "rangepose/solvers/estimator.h"
 
 #ifndef RANGEPOSE_VERSION

@@ -13,5 +13,5 @@ target_include_directories(rangepose_cost_functions PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rangepose_cost_functions PUBLIC
-  rangepose::globalinit Ceres::ceres)
+  rangepose::core Ceres::ceres)
 target_compile_features(rangepose_cost_functions PUBLIC cxx_std_17)

@@ -187,8 +187,8 @@ int Run() {
   // rangepose's seed below.
   double relative_pose[3] = {0.0, 0.0, 0.0};
   for (size_t k = 0; k < n; ++k) {  // initial values: dead reckoning
-    robot1[k] = ToBlock(odometry.robot1_poses[k]);
-    robot2[k] = ToBlock(odometry.robot2_poses[k]);
+    robot1[k] = ToBlock(odometry.chains[0].poses[k]);
+    robot2[k] = ToBlock(odometry.chains[1].poses[k]);
   }
   const double rms_before[2] = {
       RmsPositionError(robot1, sim.robot1_true_poses),
@@ -214,10 +214,10 @@ int Run() {
   int num_odometry_factors = 0;
   for (int r = 0; r < 2; ++r) {
     const std::vector<rangepose::Pose2>& poses =
-        r == 0 ? odometry.robot1_poses : odometry.robot2_poses;
+        r == 0 ? odometry.chains[0].poses : odometry.chains[1].poses;
     const std::vector<Eigen::Matrix3d>& covariances =
-        r == 0 ? odometry.robot1_increment_covariances
-               : odometry.robot2_increment_covariances;
+        r == 0 ? odometry.chains[0].increment_covariances
+               : odometry.chains[1].increment_covariances;
     const std::vector<double*>& blocks = r == 0 ? robot1_blocks : robot2_blocks;
     for (size_t k = 1; k < n; ++k) {
       // Create returns a new cost function that we own until

@@ -59,7 +59,7 @@
 #include "example_output.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 #include "test_instances.h"
 

@@ -444,13 +444,13 @@ rangepose::EstimationProblem ScenarioProblem(
   }
   if (!truth) {
     p.has_odometry = true;
-    p.odometry.robot1_poses = anchored.a;
-    p.odometry.robot2_poses = anchored.b;
+    p.odometry.chains[0].poses = anchored.a;
+    p.odometry.chains[1].poses = anchored.b;
     const IncrementNoise noise;
     for (size_t k = 1; k < rows.size(); ++k) {
-      p.odometry.robot1_increment_covariances.push_back(IncrementCovariance(
+      p.odometry.chains[0].increment_covariances.push_back(IncrementCovariance(
           rangepose::Between(anchored.a[k - 1], anchored.a[k]), noise));
-      p.odometry.robot2_increment_covariances.push_back(IncrementCovariance(
+      p.odometry.chains[1].increment_covariances.push_back(IncrementCovariance(
           rangepose::Between(anchored.b[k - 1], anchored.b[k]), noise));
     }
   }

@@ -60,7 +60,7 @@
 #include "example_output.h"
 #include "outlier_instances.h"
 #include "rangepose/globalinit/outlier_rejection.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 #include "test_instances.h"
 

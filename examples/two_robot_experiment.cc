@@ -64,7 +64,7 @@
 #include "example_flags.h"
 #include "example_output.h"
 #include "rangepose/globalinit/linear_five_distance.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 #include "two_robot_simulation.h"
 
@@ -213,16 +213,16 @@ rangepose::EstimationProblem FirstMeasurements(
   p.has_odometry = full.has_odometry;
   if (full.has_odometry) {
     const rangepose::OdometryData& o = full.odometry;
-    p.odometry.robot1_poses.assign(o.robot1_poses.begin(),
-                                   o.robot1_poses.begin() + n);
-    p.odometry.robot2_poses.assign(o.robot2_poses.begin(),
-                                   o.robot2_poses.begin() + n);
-    p.odometry.robot1_increment_covariances.assign(
-        o.robot1_increment_covariances.begin(),
-        o.robot1_increment_covariances.begin() + (n - 1));
-    p.odometry.robot2_increment_covariances.assign(
-        o.robot2_increment_covariances.begin(),
-        o.robot2_increment_covariances.begin() + (n - 1));
+    p.odometry.chains[0].poses.assign(o.chains[0].poses.begin(),
+                                   o.chains[0].poses.begin() + n);
+    p.odometry.chains[1].poses.assign(o.chains[1].poses.begin(),
+                                   o.chains[1].poses.begin() + n);
+    p.odometry.chains[0].increment_covariances.assign(
+        o.chains[0].increment_covariances.begin(),
+        o.chains[0].increment_covariances.begin() + (n - 1));
+    p.odometry.chains[1].increment_covariances.assign(
+        o.chains[1].increment_covariances.begin(),
+        o.chains[1].increment_covariances.begin() + (n - 1));
   }
   return p;
 }

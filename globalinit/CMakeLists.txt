@@ -1,8 +1,5 @@
 # globalinit/: closed-form and polynomial initializers. No Ceres dependency.
 add_library(rangepose_globalinit
-  src/status.cc
-  src/types.cc
-  src/validation.cc
   src/squared_distance_model.cc
   src/sdwls_solver.cc
   src/linear_five_distance.cc
@@ -16,7 +13,7 @@ set_target_properties(rangepose_globalinit PROPERTIES EXPORT_NAME globalinit)
 target_include_directories(rangepose_globalinit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(rangepose_globalinit PUBLIC Eigen3::Eigen)
+target_link_libraries(rangepose_globalinit PUBLIC rangepose::core)
 target_compile_features(rangepose_globalinit PUBLIC cxx_std_17)
 # The SD-WLS kernel is its own object library: with RANGEPOSE_AVX2 only it is
 # compiled with -mavx2 -mfma (it carries a private copy of Eigen, see

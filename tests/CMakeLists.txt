@@ -1,6 +1,6 @@
 include(GoogleTest)
 
-# Every *_test.cc under tests/globalinit becomes one GoogleTest executable.
+# Every *_test.cc under tests/<module> becomes one GoogleTest executable.
 function(rangepose_add_gtest source)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
@@ -10,40 +10,38 @@ function(rangepose_add_gtest source)
     PROPERTIES ENVIRONMENT "RANGEPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
 
+file(GLOB _core_tests CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
+foreach(t ${_core_tests})
+  rangepose_add_gtest(${t} rangepose::core)
+endforeach()
+# Validation is checked through the solvers that call it, too.
+target_link_libraries(validation_test PRIVATE rangepose::globalinit)
+
 file(GLOB _globalinit_tests CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/globalinit/*_test.cc)
 foreach(t ${_globalinit_tests})
   rangepose_add_gtest(${t} rangepose::globalinit)
 endforeach()
 
-if(TARGET rangepose_cost_functions)
-  file(GLOB _cost_function_tests CONFIGURE_DEPENDS
-       ${CMAKE_CURRENT_SOURCE_DIR}/cost_functions/*_test.cc)
-  foreach(t ${_cost_function_tests})
-    rangepose_add_gtest(${t} rangepose::cost_functions)
-  endforeach()
-endif()
+file(GLOB _cost_function_tests CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/cost_functions/*_test.cc)
+foreach(t ${_cost_function_tests})
+  rangepose_add_gtest(${t} rangepose::cost_functions)
+endforeach()
 
-if(TARGET rangepose_solvers)
-  file(GLOB _solver_tests CONFIGURE_DEPENDS
-       ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*_test.cc)
-  foreach(t ${_solver_tests})
-    rangepose_add_gtest(${t} rangepose::solvers)
-  endforeach()
-  # The wheel-odometry test simulates its data with examples/common.
-  target_link_libraries(odometry_estimator_test PRIVATE rangepose_simulation)
-  # The chain refinement is internal to the solvers library.
-  target_link_libraries(chain_refinement_test PRIVATE rangepose_simulation)
-  target_include_directories(chain_refinement_test
-                             PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
-endif()
+file(GLOB _solver_tests CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*_test.cc)
+foreach(t ${_solver_tests})
+  rangepose_add_gtest(${t} rangepose::solvers)
+endforeach()
+# The wheel-odometry test simulates its data with examples/common.
+target_link_libraries(odometry_estimator_test PRIVATE rangepose_simulation)
+# The chain refinement is internal to the solvers library.
+target_link_libraries(chain_refinement_test PRIVATE rangepose_simulation)
+target_include_directories(chain_refinement_test
+                           PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/CMakeLists.txt)
-  add_subdirectory(cli)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
-  add_subdirectory(tools)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/examples/CMakeLists.txt)
-  add_subdirectory(examples)
-endif()
+add_subdirectory(cli)
+add_subdirectory(tools)
+add_subdirectory(examples)

@@ -5,20 +5,13 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cmath>
-#include <sstream>
 #include <string>
 
-#include "rangepose/globalinit/status.h"
+#include "rangepose/core/format.h"
+#include "rangepose/core/status.h"
 
 namespace rangepose {
 namespace internal {
-
-inline std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
-}
 
 inline bool IsPositiveFinite(double value) {
   return std::isfinite(value) && value > 0.0;
@@ -27,7 +20,7 @@ inline bool IsPositiveFinite(double value) {
 inline Status CheckRange(const std::string& field, double range) {
   if (IsPositiveFinite(range)) return Status::Ok();
   return Status::InvalidArgument(
-      field + " = " + Num(range) +
+      field + " = " + FormatNumber(range) +
       ": must be finite and > 0 (measured distance in metres); drop invalid "
       "sensor readings before calling");
 }
@@ -35,7 +28,7 @@ inline Status CheckRange(const std::string& field, double range) {
 inline Status CheckSigma(const std::string& field, double sigma) {
   if (IsPositiveFinite(sigma)) return Status::Ok();
   return Status::InvalidArgument(
-      field + " = " + Num(sigma) +
+      field + " = " + FormatNumber(sigma) +
       ": must be finite and > 0 (standard deviation of the range noise in "
       "metres)");
 }
@@ -56,7 +49,7 @@ Status InverseCholesky(const std::string& field, const Matrix& covariance,
       (covariance - covariance.transpose()).cwiseAbs().maxCoeff();
   if (asymmetry > 1e-9 * scale) {
     return Status::InvalidArgument(
-        field + " is not symmetric (max |P - P^T| = " + Num(asymmetry) +
+        field + " is not symmetric (max |P - P^T| = " + FormatNumber(asymmetry) +
         "): give a symmetric covariance");
   }
   const Matrix symmetric = 0.5 * (covariance + covariance.transpose());

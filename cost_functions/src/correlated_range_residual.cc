@@ -6,7 +6,7 @@
 #include <utility>
 
 #include "check.h"
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 
 namespace rangepose {
 namespace {

@@ -46,7 +46,7 @@ bool OdometryResidual::Evaluate(double const* const* parameters,
   const double g0 = c * dx + s * dy;  // C_a^T (p_b - p_a).
   const double g1 = -s * dx + c * dy;
   const Eigen::Vector3d e(g0 - increment_.x, g1 - increment_.y,
-                          NormalizeAngle(b[2] - a[2] - increment_.theta));
+                          WrapAngle(b[2] - a[2] - increment_.theta));
   Eigen::Map<Eigen::Vector3d> r(residuals);
   r = sqrt_information_ * e;
   if (jacobians == nullptr) return true;

@@ -3,7 +3,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 

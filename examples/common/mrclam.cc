@@ -495,18 +495,18 @@ Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
   // Odometry from the identity at t0.
   OdometryData& odo = window->problem.odometry;
   s = IntegrateOdometry(a.odometry, window->t0, window->times, options.odometry,
-                        &odo.robot1_poses, &odo.robot1_increment_covariances);
+                        &odo.chains[0].poses, &odo.chains[0].increment_covariances);
   if (s.ok()) {
     s = IntegrateOdometry(b.odometry, window->t0, window->times,
-                          options.odometry, &odo.robot2_poses,
-                          &odo.robot2_increment_covariances);
+                          options.odometry, &odo.chains[1].poses,
+                          &odo.chains[1].increment_covariances);
   }
   if (!s.ok()) return s;
   window->problem.has_odometry = true;
   for (size_t k = 0; k < window->times.size(); ++k) {
     RangeMeasurement m;
-    m.u = odo.robot1_poses[k].translation();
-    m.v = odo.robot2_poses[k].translation();
+    m.u = odo.chains[0].poses[k].translation();
+    m.v = odo.chains[1].poses[k].translation();
     m.range = window->raw_ranges[k] - options.range_bias;
     m.sigma = options.range_sigma;
     window->problem.measurements.push_back(m);

@@ -8,7 +8,7 @@
 #include <limits>
 #include <string>
 
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 
 namespace rangepose {

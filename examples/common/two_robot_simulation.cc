@@ -162,19 +162,19 @@ Status SimulateTwoRobots(const TwoRobotSimulationOptions& options,
   OdometryData& odometry = problem.odometry;
   problem.has_odometry = true;
   problem.measurements.reserve(n);
-  odometry.robot1_poses.reserve(n);
-  odometry.robot2_poses.reserve(n);
-  odometry.robot1_increment_covariances.reserve(n - 1);
-  odometry.robot2_increment_covariances.reserve(n - 1);
+  odometry.chains[0].poses.reserve(n);
+  odometry.chains[1].poses.reserve(n);
+  odometry.chains[0].increment_covariances.reserve(n - 1);
+  odometry.chains[1].increment_covariances.reserve(n - 1);
   std::vector<Pose2>* world_poses[2] = {&out.robot1_world_poses,
                                         &out.robot2_world_poses};
   std::vector<Pose2>* true_poses[2] = {&out.robot1_true_poses,
                                        &out.robot2_true_poses};
-  std::vector<Pose2>* odometry_poses[2] = {&odometry.robot1_poses,
-                                           &odometry.robot2_poses};
+  std::vector<Pose2>* odometry_poses[2] = {&odometry.chains[0].poses,
+                                           &odometry.chains[1].poses};
   std::vector<Eigen::Matrix3d>* increment_covariances[2] = {
-      &odometry.robot1_increment_covariances,
-      &odometry.robot2_increment_covariances};
+      &odometry.chains[0].increment_covariances,
+      &odometry.chains[1].increment_covariances};
 
   for (int i = 0; i < n; ++i) {
     if (i > 0) {

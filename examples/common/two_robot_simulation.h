@@ -37,8 +37,8 @@
 #include <string>
 #include <vector>
 
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 
 namespace rangepose {

@@ -287,8 +287,8 @@ Status BuildWindow(const Recording& recording, const WindowOptions& options,
     Pose2 pb = vio_b0.Compose(row.robots[b].vio);
     pa.theta = WrapAngle(pa.theta);
     pb.theta = WrapAngle(pb.theta);
-    odo.robot1_poses.push_back(pa);
-    odo.robot2_poses.push_back(pb);
+    odo.chains[0].poses.push_back(pa);
+    odo.chains[1].poses.push_back(pb);
     RangeMeasurement m;
     m.u = pa.translation();
     m.v = pb.translation();
@@ -296,12 +296,12 @@ Status BuildWindow(const Recording& recording, const WindowOptions& options,
     m.sigma = options.range_sigma;
     window->problem.measurements.push_back(m);
   }
-  for (size_t k = 1; k < odo.robot1_poses.size(); ++k) {
-    odo.robot1_increment_covariances.push_back(IncrementCovariance(
-        odo.robot1_poses[k - 1].Inverse().Compose(odo.robot1_poses[k]),
+  for (size_t k = 1; k < odo.chains[0].poses.size(); ++k) {
+    odo.chains[0].increment_covariances.push_back(IncrementCovariance(
+        odo.chains[0].poses[k - 1].Inverse().Compose(odo.chains[0].poses[k]),
         options.vio));
-    odo.robot2_increment_covariances.push_back(IncrementCovariance(
-        odo.robot2_poses[k - 1].Inverse().Compose(odo.robot2_poses[k]),
+    odo.chains[1].increment_covariances.push_back(IncrementCovariance(
+        odo.chains[1].poses[k - 1].Inverse().Compose(odo.chains[1].poses[k]),
         options.vio));
   }
   window->problem.has_odometry = true;

@@ -9,7 +9,8 @@
 #include <sstream>
 #include <string>
 
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/format.h"
+#include "rangepose/core/validation.h"
 
 namespace rangepose {
 namespace {
@@ -50,13 +51,6 @@ std::array<Matrix7d, 5> ConstraintForms() {
   add(q[4], kSt, kCp, -1.0);
   add(q[4], kCt, kSp, 1.0);
   return q;
-}
-
-std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(3);
-  out << value;
-  return out.str();
 }
 
 }  // namespace
@@ -164,7 +158,7 @@ LinearFiveDistanceResult SolveLinearFiveDistance(
     result.status = Status::SolverFailure(
         "degenerate geometry: the 5 x 5 system in [l1^2, l2^2, l1 l2, l1, "
         "l2] is singular (condition number " +
-        Num(result.condition_number) +
+        FormatNumber(result.condition_number, 3) +
         "); the measurements do not determine the pose uniquely");
     return result;
   }

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "rangepose/globalinit/three_range_solver.h"
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 
 namespace rangepose {
 namespace {

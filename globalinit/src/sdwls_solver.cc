@@ -9,7 +9,7 @@
 #include <limits>
 #include <string>
 
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 #include "sdwls_kernel.h"
 #include "sdwls_template.inc"
 #include "squared_residual_covariance.h"

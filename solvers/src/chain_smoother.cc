@@ -46,7 +46,7 @@ void SmoothOdometryChains(const EstimationProblem& problem,
   const Eigen::Matrix2d C = relative.rotation();
   std::vector<Vector6d> predicted(n), filtered(n);
   std::vector<Matrix6d> predicted_cov(n), filtered_cov(n), transition(n);
-  Vector6d x = Stack(odo.robot1_poses[0], odo.robot2_poses[0]);
+  Vector6d x = Stack(odo.chains[0].poses[0], odo.chains[1].poses[0]);
   Matrix6d P = Matrix6d::Zero();  // the first poses are exact
   for (int k = 0; k < n; ++k) {
     transition[k] = Matrix6d::Identity();
@@ -56,10 +56,10 @@ void SmoothOdometryChains(const EstimationProblem& problem,
       Vector6d next;
       for (int r = 0; r < 2; ++r) {
         const std::vector<Pose2>& poses =
-            r == 0 ? odo.robot1_poses : odo.robot2_poses;
+            r == 0 ? odo.chains[0].poses : odo.chains[1].poses;
         const Eigen::Matrix3d& Q =
-            r == 0 ? odo.robot1_increment_covariances[k - 1]
-                   : odo.robot2_increment_covariances[k - 1];
+            r == 0 ? odo.chains[0].increment_covariances[k - 1]
+                   : odo.chains[1].increment_covariances[k - 1];
         const Pose2 prev = PoseOf(x, r);
         const Pose2 cur = prev.Compose(Between(poses[k - 1], poses[k]));
         next.segment<3>(3 * r) << cur.x, cur.y, cur.theta;
@@ -116,8 +116,8 @@ void SmoothOdometryChains(const EstimationProblem& problem,
     (*robot1)[k] = PoseOf(smoothed[k], 0);
     (*robot2)[k] = PoseOf(smoothed[k], 1);
   }
-  (*robot1)[0] = odo.robot1_poses[0];
-  (*robot2)[0] = odo.robot2_poses[0];
+  (*robot1)[0] = odo.chains[0].poses[0];
+  (*robot2)[0] = odo.chains[1].poses[0];
 }
 
 namespace {
@@ -155,10 +155,10 @@ class ChainObjective {
     }
     for (int r = 0; r < 2; ++r) {
       const std::vector<Pose2>& poses =
-          r == 0 ? odo.robot1_poses : odo.robot2_poses;
+          r == 0 ? odo.chains[0].poses : odo.chains[1].poses;
       const std::vector<Eigen::Matrix3d>& covariances =
-          r == 0 ? odo.robot1_increment_covariances
-                 : odo.robot2_increment_covariances;
+          r == 0 ? odo.chains[0].increment_covariances
+                 : odo.chains[1].increment_covariances;
       for (int k = 1; k < n; ++k) {
         odometry_[r].emplace_back(OdometryResidual::Create(
             Between(poses[k - 1], poses[k]), covariances[k - 1]));

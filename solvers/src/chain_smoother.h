@@ -19,7 +19,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
 
 namespace rangepose {

@@ -25,7 +25,7 @@
 #include "rangepose/cost_functions/range_residual.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/odometry.h"
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 
 namespace rangepose {
 namespace {
@@ -48,29 +48,29 @@ constexpr size_t kMaxDenseCovariance = 20;
 Status ValidateOdometry(const EstimationProblem& problem) {
   const OdometryData& odo = problem.odometry;
   const size_t n = problem.measurements.size();
-  if (odo.robot1_poses.size() != n || odo.robot2_poses.size() != n) {
+  if (odo.chains[0].poses.size() != n || odo.chains[1].poses.size() != n) {
     return Status::InvalidArgument(
         "odometry: need one pose per measurement for each robot (got " +
-        std::to_string(odo.robot1_poses.size()) + " and " +
-        std::to_string(odo.robot2_poses.size()) + " for " + std::to_string(n) +
+        std::to_string(odo.chains[0].poses.size()) + " and " +
+        std::to_string(odo.chains[1].poses.size()) + " for " + std::to_string(n) +
         " measurements)");
   }
   for (size_t i = 0; i < n; ++i) {
     const RangeMeasurement& m = problem.measurements[i];
     const double tol = 1e-9 * (1.0 + m.u.norm() + m.v.norm());
-    if ((odo.robot1_poses[i].translation() - m.u).norm() > tol ||
-        (odo.robot2_poses[i].translation() - m.v).norm() > tol) {
+    if ((odo.chains[0].poses[i].translation() - m.u).norm() > tol ||
+        (odo.chains[1].poses[i].translation() - m.v).norm() > tol) {
       return Status::InvalidArgument(
           "measurements[" + std::to_string(i) +
           "]: the odometry poses' positions must equal u and v");
     }
   }
   Status status =
-      ValidateOdometryChain(odo.robot1_poses, odo.robot1_increment_covariances);
+      ValidateOdometryChain(odo.chains[0].poses, odo.chains[0].increment_covariances);
   if (!status.ok())
     return Status::InvalidArgument("robot 1 " + status.message());
   status =
-      ValidateOdometryChain(odo.robot2_poses, odo.robot2_increment_covariances);
+      ValidateOdometryChain(odo.chains[1].poses, odo.chains[1].increment_covariances);
   if (!status.ok())
     return Status::InvalidArgument("robot 2 " + status.message());
   return Status::Ok();
@@ -229,10 +229,10 @@ void SecondPass(const EstimationProblem& problem,
                 const EstimatorOptions& options, EstimateResult* result) {
   const auto start = Clock::now();
   const OdometryData& odo = problem.odometry;
-  const OdometryChain robot1{odo.robot1_poses,
-                             odo.robot1_increment_covariances};
-  const OdometryChain robot2{odo.robot2_poses,
-                             odo.robot2_increment_covariances};
+  const OdometryChain robot1{odo.chains[0].poses,
+                             odo.chains[0].increment_covariances};
+  const OdometryChain robot2{odo.chains[1].poses,
+                             odo.chains[1].increment_covariances};
   const SdWlsResult r = SolveSdWlsSecondPass(
       problem.measurements,
       problem.has_range_covariance ? &problem.range_covariance : nullptr,
@@ -299,10 +299,10 @@ Status BuildProblem(const EstimationProblem& input,
   problem->SetParameterBlockConstant(blocks->robot2[0].data());
   for (int robot = 0; robot < 2; ++robot) {
     const std::vector<Pose2>& poses =
-        robot == 0 ? odo.robot1_poses : odo.robot2_poses;
+        robot == 0 ? odo.chains[0].poses : odo.chains[1].poses;
     const std::vector<Eigen::Matrix3d>& covariances =
-        robot == 0 ? odo.robot1_increment_covariances
-                   : odo.robot2_increment_covariances;
+        robot == 0 ? odo.chains[0].increment_covariances
+                   : odo.chains[1].increment_covariances;
     std::vector<std::array<double, 3>>& b =
         robot == 0 ? blocks->robot1 : blocks->robot2;
     for (int k = 1; k < n; ++k) {
@@ -517,7 +517,7 @@ constexpr double kFullProblemTrustRegionRadius = 100.0;
 void ExtendChains(const OdometryData& odometry, int count, Blocks* blocks) {
   for (int robot = 0; robot < 2; ++robot) {
     const std::vector<Pose2>& poses =
-        robot == 0 ? odometry.robot1_poses : odometry.robot2_poses;
+        robot == 0 ? odometry.chains[0].poses : odometry.chains[1].poses;
     std::vector<std::array<double, 3>>& b =
         robot == 0 ? blocks->robot1 : blocks->robot2;
     const int old = static_cast<int>(b.size());
@@ -1230,10 +1230,10 @@ OutlierRejectionResult RejectOutliersAlongChains(
     window_options.effective_sigmas.clear();
     for (int robot = 0; robot < 2; ++robot) {
       const std::vector<Pose2>& poses =
-          robot == 0 ? odo.robot1_poses : odo.robot2_poses;
+          robot == 0 ? odo.chains[0].poses : odo.chains[1].poses;
       const std::vector<Eigen::Matrix3d>& covariances =
-          robot == 0 ? odo.robot1_increment_covariances
-                     : odo.robot2_increment_covariances;
+          robot == 0 ? odo.chains[0].increment_covariances
+                     : odo.chains[1].increment_covariances;
       const Pose2 anchor_inverse = poses[a].Inverse();
       Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
       for (int k = a; k < b; ++k) {

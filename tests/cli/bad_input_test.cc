@@ -39,7 +39,7 @@
 #include "estimate_io.h"
 #include "globalinit/test_instances.h"
 #include "json_io.h"
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 #include "rangepose/solvers/estimator.h"
 
 namespace rangepose {
@@ -1226,23 +1226,23 @@ TEST(BadInput, NonFiniteThroughTheLibrary) {
       // with its own wording: pose k of robot K is measurement k's poseK.
       {"pose1 theta",
        [](EstimationProblem* p, double x) {
-         p->odometry.robot1_poses[3].theta = x;
+         p->odometry.chains[0].poses[3].theta = x;
        },
        {"robot 1", "pose 3", "not finite"}},
       {"pose2 theta",
        [](EstimationProblem* p, double x) {
-         p->odometry.robot2_poses[6].theta = x;
+         p->odometry.chains[1].poses[6].theta = x;
        },
        {"robot 2", "pose 6", "not finite"}},
       {"odom1_cov",
        [](EstimationProblem* p, double x) {
-         p->odometry.robot1_increment_covariances[2](1, 1) = x;
+         p->odometry.chains[0].increment_covariances[2](1, 1) = x;
        },
        {"robot 1", "covariance 3"}},
       {"odom2_cov",
        [](EstimationProblem* p, double x) {
-         p->odometry.robot2_increment_covariances[0](0, 2) = x;
-         p->odometry.robot2_increment_covariances[0](2, 0) = x;
+         p->odometry.chains[1].increment_covariances[0](0, 2) = x;
+         p->odometry.chains[1].increment_covariances[0](2, 0) = x;
        },
        {"robot 2", "covariance 1"}},
   };

@@ -89,23 +89,23 @@ TEST(ToEstimationProblem, FullOdometry) {
   ASSERT_TRUE(ToEstimationProblem(problem, &out).ok());
   ASSERT_TRUE(out.has_odometry);
   const OdometryData& odo = out.odometry;
-  ASSERT_EQ(odo.robot1_poses.size(), 8u);
-  ASSERT_EQ(odo.robot2_poses.size(), 8u);
-  ASSERT_EQ(odo.robot1_increment_covariances.size(), 7u);
-  ASSERT_EQ(odo.robot2_increment_covariances.size(), 7u);
+  ASSERT_EQ(odo.chains[0].poses.size(), 8u);
+  ASSERT_EQ(odo.chains[1].poses.size(), 8u);
+  ASSERT_EQ(odo.chains[0].increment_covariances.size(), 7u);
+  ASSERT_EQ(odo.chains[1].increment_covariances.size(), 7u);
   for (std::size_t i = 0; i < 8; ++i) {
     const json& m = doc["measurements"][i];
-    EXPECT_EQ(odo.robot1_poses[i].x, m["pose1"][0].get<double>());
-    EXPECT_EQ(odo.robot1_poses[i].y, m["pose1"][1].get<double>());
-    EXPECT_EQ(odo.robot1_poses[i].theta, m["pose1"][2].get<double>());
-    EXPECT_EQ(odo.robot2_poses[i].theta, m["pose2"][2].get<double>());
+    EXPECT_EQ(odo.chains[0].poses[i].x, m["pose1"][0].get<double>());
+    EXPECT_EQ(odo.chains[0].poses[i].y, m["pose1"][1].get<double>());
+    EXPECT_EQ(odo.chains[0].poses[i].theta, m["pose1"][2].get<double>());
+    EXPECT_EQ(odo.chains[1].poses[i].theta, m["pose2"][2].get<double>());
     if (i == 0) continue;
     // Increment covariance k - 1 is the one given on measurement k.
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) {
-        EXPECT_EQ(odo.robot1_increment_covariances[i - 1](r, c),
+        EXPECT_EQ(odo.chains[0].increment_covariances[i - 1](r, c),
                   m["odom1_cov"][r][c].get<double>());
-        EXPECT_EQ(odo.robot2_increment_covariances[i - 1](r, c),
+        EXPECT_EQ(odo.chains[1].increment_covariances[i - 1](r, c),
                   m["odom2_cov"][r][c].get<double>());
       }
     }
@@ -123,7 +123,7 @@ TEST(ToEstimationProblem, PosesWithoutCovariancesAreExactPositions) {
   EstimationProblem out;
   ASSERT_TRUE(ToEstimationProblem(problem, &out).ok());
   EXPECT_FALSE(out.has_odometry);  // ... but only their positions are used.
-  EXPECT_TRUE(out.odometry.robot1_poses.empty());
+  EXPECT_TRUE(out.odometry.chains[0].poses.empty());
   EXPECT_EQ(out.measurements[3].u, problem.measurements[3].u);
 }
 

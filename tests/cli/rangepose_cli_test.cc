@@ -19,7 +19,7 @@
 
 #include "json_io.h"
 #include "rangepose/globalinit/squared_distance_model.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 namespace cli {

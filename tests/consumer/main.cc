@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 
 namespace {
 

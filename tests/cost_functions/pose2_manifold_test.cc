@@ -7,7 +7,7 @@
 #include <cmath>
 #include <random>
 
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 namespace {

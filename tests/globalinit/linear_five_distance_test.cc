@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "globalinit/test_instances.h"
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 namespace {

@@ -21,7 +21,7 @@
 #include <random>
 #include <vector>
 
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 namespace testing {

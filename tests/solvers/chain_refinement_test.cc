@@ -74,13 +74,13 @@ struct CeresObjective {
     for (int k = 1; k < n; ++k) {
       problem.AddResidualBlock(
           OdometryResidual::Create(
-              Between(odo.robot1_poses[k - 1], odo.robot1_poses[k]),
-              odo.robot1_increment_covariances[k - 1]),
+              Between(odo.chains[0].poses[k - 1], odo.chains[0].poses[k]),
+              odo.chains[0].increment_covariances[k - 1]),
           nullptr, robot1[k - 1].data(), robot1[k].data());
       problem.AddResidualBlock(
           OdometryResidual::Create(
-              Between(odo.robot2_poses[k - 1], odo.robot2_poses[k]),
-              odo.robot2_increment_covariances[k - 1]),
+              Between(odo.chains[1].poses[k - 1], odo.chains[1].poses[k]),
+              odo.chains[1].increment_covariances[k - 1]),
           nullptr, robot2[k - 1].data(), robot2[k].data());
     }
   }

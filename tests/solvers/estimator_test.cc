@@ -106,11 +106,11 @@ class JointModel {
     n_ = static_cast<int>(problem.measurements.size());
     for (int k = 1; k < n_; ++k) {
       m1_.push_back(
-          odo.robot1_poses[k - 1].Inverse().Compose(odo.robot1_poses[k]));
+          odo.chains[0].poses[k - 1].Inverse().Compose(odo.chains[0].poses[k]));
       m2_.push_back(
-          odo.robot2_poses[k - 1].Inverse().Compose(odo.robot2_poses[k]));
-      s1_.push_back(InverseCholesky(odo.robot1_increment_covariances[k - 1]));
-      s2_.push_back(InverseCholesky(odo.robot2_increment_covariances[k - 1]));
+          odo.chains[1].poses[k - 1].Inverse().Compose(odo.chains[1].poses[k]));
+      s1_.push_back(InverseCholesky(odo.chains[0].increment_covariances[k - 1]));
+      s2_.push_back(InverseCholesky(odo.chains[1].increment_covariances[k - 1]));
     }
   }
   int num_parameters() const { return 3 + 6 * (n_ - 1); }
@@ -121,8 +121,8 @@ class JointModel {
     Eigen::VectorXd x(num_parameters());
     x.head<3>() << pose.x, pose.y, pose.theta;
     for (int k = 1; k < n_; ++k) {
-      const Pose2& p1 = problem_.odometry.robot1_poses[k];
-      const Pose2& p2 = problem_.odometry.robot2_poses[k];
+      const Pose2& p1 = problem_.odometry.chains[0].poses[k];
+      const Pose2& p2 = problem_.odometry.chains[1].poses[k];
       x.segment<3>(3 * k) << p1.x, p1.y, p1.theta;
       x.segment<3>(3 * (n_ - 1) + 3 * k) << p2.x, p2.y, p2.theta;
     }
@@ -131,8 +131,8 @@ class JointModel {
 
   Pose2 RobotPose(const Eigen::VectorXd& x, int robot, int k) const {
     if (k == 0) {
-      return robot == 1 ? problem_.odometry.robot1_poses[0]
-                        : problem_.odometry.robot2_poses[0];
+      return robot == 1 ? problem_.odometry.chains[0].poses[0]
+                        : problem_.odometry.chains[1].poses[0];
     }
     const int at = 3 * k + (robot == 1 ? 0 : 3 * (n_ - 1));
     return Pose2{x(at), x(at + 1), x(at + 2)};
@@ -328,9 +328,9 @@ OdometryInstance MakeOdometryInstance(const InstanceOptions& options,
       RangeMeasurement& m = out.problem.measurements[i];
       (robot == 1 ? m.u : m.v) = measured[i].translation();
     }
-    (robot == 1 ? odo.robot1_poses : odo.robot2_poses) = measured;
-    (robot == 1 ? odo.robot1_increment_covariances
-                : odo.robot2_increment_covariances) = covariances;
+    (robot == 1 ? odo.chains[0].poses : odo.chains[1].poses) = measured;
+    (robot == 1 ? odo.chains[0].increment_covariances
+                : odo.chains[1].increment_covariances) = covariances;
   }
   return out;
 }
@@ -629,12 +629,12 @@ void AddOdometry(uint64_t seed, EstimationProblem* problem) {
   const int n = static_cast<int>(problem->measurements.size());
   for (int i = 0; i < n; ++i) {
     const RangeMeasurement& m = problem->measurements[i];
-    odo.robot1_poses.push_back(Pose2{m.u.x(), m.u.y(), heading(rng)});
-    odo.robot2_poses.push_back(Pose2{m.v.x(), m.v.y(), heading(rng)});
+    odo.chains[0].poses.push_back(Pose2{m.u.x(), m.u.y(), heading(rng)});
+    odo.chains[1].poses.push_back(Pose2{m.v.x(), m.v.y(), heading(rng)});
     if (i > 0) {
-      odo.robot1_increment_covariances.push_back(
+      odo.chains[0].increment_covariances.push_back(
           RandomIncrementCovariance(rng, 0.03, 0.01));
-      odo.robot2_increment_covariances.push_back(
+      odo.chains[1].increment_covariances.push_back(
           RandomIncrementCovariance(rng, 0.03, 0.01));
     }
   }
@@ -1021,21 +1021,21 @@ TEST(EstimatorTest, BadInputGetsInvalidArgument) {
   const OdometryInstance oi = MakeOdometryInstance(nf, 7, 0.03, 0.01, false);
   ASSERT_TRUE(Estimate(oi.problem).status.ok());
   EstimationProblem bad = oi.problem;
-  bad.odometry.robot2_poses[3].x += 0.1;
+  bad.odometry.chains[1].poses[3].x += 0.1;
   r = Estimate(bad);
   EXPECT_EQ(r.status.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(r.status.message().find("measurements[3]"), std::string::npos);
   bad = oi.problem;
-  bad.odometry.robot1_poses.pop_back();
+  bad.odometry.chains[0].poses.pop_back();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.robot1_increment_covariances[1] = -Eigen::Matrix3d::Identity();
+  bad.odometry.chains[0].increment_covariances[1] = -Eigen::Matrix3d::Identity();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.robot2_increment_covariances.pop_back();
+  bad.odometry.chains[1].increment_covariances.pop_back();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.robot2_increment_covariances[0](0, 1) += 1e-3;  // asymmetric
+  bad.odometry.chains[1].increment_covariances[0](0, 1) += 1e-3;  // asymmetric
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
 }
 

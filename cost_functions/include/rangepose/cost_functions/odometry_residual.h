@@ -22,9 +22,9 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "rangepose/cost_functions/normalize_angle.h"
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/angle.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 
@@ -53,7 +53,7 @@ class OdometryFunctor {
     T e[3];
     e[0] = c * dx + s * dy - increment_.x;
     e[1] = -s * dx + c * dy - increment_.y;
-    e[2] = NormalizeAngle(pose_b[2] - pose_a[2] - increment_.theta);
+    e[2] = WrapAngle(pose_b[2] - pose_a[2] - increment_.theta);
     for (int i = 0; i < 3; ++i) {
       residual[i] = sqrt_information_(i, 0) * e[0] +
                     sqrt_information_(i, 1) * e[1] +

@@ -36,8 +36,8 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 

@@ -16,8 +16,8 @@
 
 #include <vector>
 
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 

@@ -14,8 +14,8 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 

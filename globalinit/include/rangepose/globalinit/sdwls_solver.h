@@ -24,8 +24,8 @@
 
 #include "rangepose/globalinit/odometry.h"
 #include "rangepose/globalinit/squared_distance_model.h"
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 

@@ -42,13 +42,15 @@
 #include <ceres/solver.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <string>
 #include <vector>
 
+#include "rangepose/globalinit/odometry.h"
 #include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 
@@ -56,11 +58,9 @@ namespace rangepose {
 // in {2}; their positions must equal the measurements' u, v) and the
 // covariances of the N - 1 odometry increments between consecutive ones
 // (expressed in the earlier pose's frame, order x, y, theta).
+// chains[0] is robot 1's, chains[1] robot 2's.
 struct OdometryData {
-  std::vector<Pose2> robot1_poses;
-  std::vector<Pose2> robot2_poses;
-  std::vector<Eigen::Matrix3d> robot1_increment_covariances;
-  std::vector<Eigen::Matrix3d> robot2_increment_covariances;
+  std::array<OdometryChain, 2> chains;
 };
 
 struct EstimationProblem {

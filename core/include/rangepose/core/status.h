@@ -1,8 +1,8 @@
 // rangepose: status returned by every call that can fail on user or sensor
 // input. Bad input never aborts the process; it produces a Status whose
 // message says what is wrong and what to do.
-#ifndef RANGEPOSE_GLOBALINIT_STATUS_H_
-#define RANGEPOSE_GLOBALINIT_STATUS_H_
+#ifndef RANGEPOSE_CORE_STATUS_H_
+#define RANGEPOSE_CORE_STATUS_H_
 
 #include <string>
 #include <utility>
@@ -63,4 +63,4 @@ class Status {
 
 }  // namespace rangepose
 
-#endif  // RANGEPOSE_GLOBALINIT_STATUS_H_
+#endif  // RANGEPOSE_CORE_STATUS_H_

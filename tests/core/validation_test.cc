@@ -1,7 +1,7 @@
 // Table-driven bad-input tests: ValidateMeasurements, ValidateRangeCovariance,
 // CheckRotationObservable, and SolveSdWls returning the same statuses (never
 // aborting).
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 
 #include <gtest/gtest.h>
 

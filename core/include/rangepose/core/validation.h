@@ -3,14 +3,14 @@
 // wrong and what to do, e.g. "measurements[3].sigma: must be finite and > 0
 // (got -0.10000000000000001): the standard deviation of the range noise in
 // metres".
-#ifndef RANGEPOSE_GLOBALINIT_VALIDATION_H_
-#define RANGEPOSE_GLOBALINIT_VALIDATION_H_
+#ifndef RANGEPOSE_CORE_VALIDATION_H_
+#define RANGEPOSE_CORE_VALIDATION_H_
 
 #include <Eigen/Core>
 #include <vector>
 
-#include "rangepose/globalinit/status.h"
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 
 namespace rangepose {
 
@@ -42,4 +42,4 @@ Status CheckRotationObservable(
 
 }  // namespace rangepose
 
-#endif  // RANGEPOSE_GLOBALINIT_VALIDATION_H_
+#endif  // RANGEPOSE_CORE_VALIDATION_H_

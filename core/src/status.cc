@@ -1,4 +1,4 @@
-#include "rangepose/globalinit/status.h"
+#include "rangepose/core/status.h"
 
 namespace rangepose {
 

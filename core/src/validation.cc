@@ -1,4 +1,4 @@
-#include "rangepose/globalinit/validation.h"
+#include "rangepose/core/validation.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -7,25 +7,13 @@
 #include <cstdlib>
 #include <string>
 
+#include "rangepose/core/format.h"
+
 namespace rangepose {
 namespace {
 
 std::string Field(size_t i, const char* name) {
   return "measurements[" + std::to_string(i) + "]." + name;
-}
-
-// The shortest of %.15g, %.16g, %.17g that reads back as `value`.
-std::string Num(double value) {
-  char buffer[32];
-  for (int precision = 15; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
-    if (std::strtod(buffer, nullptr) == value) break;
-  }
-  return buffer;
-}
-
-std::string Num(const Eigen::Vector2d& v) {
-  return "[" + Num(v.x()) + ", " + Num(v.y()) + "]";
 }
 
 std::string Entry(int i, int j) {
@@ -48,7 +36,7 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
         " (3 determine the pose up to a finite set, more make it unique)");
   }
   const std::string bounds =
-      "between " + Num(kMinLength) + " and " + Num(kMaxLength) + " m (got ";
+      "between " + FormatNumber(kMinLength) + " and " + FormatNumber(kMaxLength) + " m (got ";
   const std::string units =
       "): the solvers square it and divide by it, so such a value would "
       "overflow or underflow; check the units (metres)";
@@ -61,35 +49,35 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
                                       : "robot 2's position in frame {2}";
       if (!p.allFinite()) {
         return Status::InvalidArgument(Field(i, name) +
-                                       ": must be finite (got " + Num(p) +
+                                       ": must be finite (got " + FormatVector(p) +
                                        "): give " + what + " in metres");
       }
       if (p.cwiseAbs().maxCoeff() > kMaxLength) {
         return Status::InvalidArgument(
             Field(i, name) + ": each coordinate must be at most " +
-            Num(kMaxLength) + " m in magnitude (got " + Num(p) + "): " + what +
+            FormatNumber(kMaxLength) + " m in magnitude (got " + FormatVector(p) + "): " + what +
             "; check the units (metres)");
       }
     }
     if (!std::isfinite(m.range) || !(m.range > 0.0)) {
       return Status::InvalidArgument(
-          Field(i, "range") + ": must be finite and > 0 (got " + Num(m.range) +
+          Field(i, "range") + ": must be finite and > 0 (got " + FormatNumber(m.range) +
           "): the measured distance in metres; drop invalid sensor readings "
           "before calling");
     }
     if (!InRange(m.range, kMinLength, kMaxLength)) {
       return Status::InvalidArgument(Field(i, "range") + ": must be " + bounds +
-                                     Num(m.range) + units);
+                                     FormatNumber(m.range) + units);
     }
     if (!check_sigma) continue;
     if (!std::isfinite(m.sigma) || !(m.sigma > 0.0)) {
       return Status::InvalidArgument(
-          Field(i, "sigma") + ": must be finite and > 0 (got " + Num(m.sigma) +
+          Field(i, "sigma") + ": must be finite and > 0 (got " + FormatNumber(m.sigma) +
           "): the standard deviation of the range noise in metres");
     }
     if (!InRange(m.sigma, kMinLength, kMaxLength)) {
       return Status::InvalidArgument(Field(i, "sigma") + ": must be " + bounds +
-                                     Num(m.sigma) + units);
+                                     FormatNumber(m.sigma) + units);
     }
   }
   return Status::Ok();
@@ -106,7 +94,7 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
     for (int j = 0; j < n; ++j) {
       if (!std::isfinite(covariance(i, j))) {
         return Status::InvalidArgument(Entry(i, j) + " is not finite (got " +
-                                       Num(covariance(i, j)) + ")");
+                                       FormatNumber(covariance(i, j)) + ")");
       }
     }
   }
@@ -117,8 +105,8 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
     const double variance = covariance(i, i);
     if (variance > 0.0 && !InRange(variance, min_variance, max_variance)) {
       return Status::InvalidArgument(
-          Entry(i, i) + ": a variance must be between " + Num(min_variance) +
-          " and " + Num(max_variance) + " m^2 (got " + Num(variance) +
+          Entry(i, i) + ": a variance must be between " + FormatNumber(min_variance) +
+          " and " + FormatNumber(max_variance) + " m^2 (got " + FormatNumber(variance) +
           "): such a value would overflow or underflow the weights; check "
           "the units (m^2)");
     }
@@ -129,9 +117,9 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
       if (std::abs(covariance(i, j) - covariance(j, i)) > 1e-9 * scale) {
         return Status::InvalidArgument(
             "range_covariance is not symmetric: [" + std::to_string(i) + "][" +
-            std::to_string(j) + "] = " + Num(covariance(i, j)) + " but [" +
+            std::to_string(j) + "] = " + FormatNumber(covariance(i, j)) + " but [" +
             std::to_string(j) + "][" + std::to_string(i) +
-            "] = " + Num(covariance(j, i)));
+            "] = " + FormatNumber(covariance(j, i)));
       }
     }
   }

@@ -1,15 +1,8 @@
-#include "rangepose/globalinit/types.h"
+#include "rangepose/core/types.h"
 
 #include <cmath>
 
 namespace rangepose {
-
-double WrapAngle(double angle) {
-  if (!std::isfinite(angle)) return angle;
-  double wrapped = std::remainder(angle, 2.0 * M_PI);  // [-pi, pi]
-  if (wrapped <= -M_PI) wrapped += 2.0 * M_PI;
-  return wrapped;
-}
 
 Eigen::Matrix2d RotationMatrix(double theta) {
   const double c = std::cos(theta), s = std::sin(theta);

@@ -4,10 +4,12 @@
 // is the pose of frame {2} in frame {1}. With p = [x, y] and C = C(theta), a
 // point with coordinates v in frame {2} has coordinates p + C v in frame {1}.
 // Units: metres and radians throughout.
-#ifndef RANGEPOSE_GLOBALINIT_TYPES_H_
-#define RANGEPOSE_GLOBALINIT_TYPES_H_
+#ifndef RANGEPOSE_CORE_TYPES_H_
+#define RANGEPOSE_CORE_TYPES_H_
 
 #include <Eigen/Core>
+
+#include "rangepose/core/angle.h"
 
 namespace rangepose {
 
@@ -35,12 +37,9 @@ struct Pose2 {
   Pose2 Compose(const Pose2& other) const;
 };
 
-// Wraps an angle to (-pi, pi].
-double WrapAngle(double angle);
-
 // C(theta) = [[cos, -sin], [sin, cos]].
 Eigen::Matrix2d RotationMatrix(double theta);
 
 }  // namespace rangepose
 
-#endif  // RANGEPOSE_GLOBALINIT_TYPES_H_
+#endif  // RANGEPOSE_CORE_TYPES_H_
