@@ -101,10 +101,15 @@ if(RANGEPOSE_BUILD_FUZZERS)
   endif()
   add_subdirectory(tests/fuzz)
 endif()
-# rangepose_simulation (examples/common): the two-robot simulator shared by
-# the examples, the tests and the benchmarks, built whenever any of them is.
+# rangepose::testing (testing/, not installed): the random instances and the
+# two-robot simulator shared by the tests, the examples and the benchmarks,
+# built whenever any of them is. examples/common: the examples' helpers (flags,
+# output, dataset readers), also used by the tests.
 if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS OR
    RANGEPOSE_BUILD_BENCHMARKS)
+  add_subdirectory(testing)
+endif()
+if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS)
   add_subdirectory(examples/common)
 endif()
 if(RANGEPOSE_BUILD_EXAMPLES)

@@ -4,11 +4,11 @@
 // lowest final cost.
 //
 // Without odometry the instances follow the seed paper's simulation (Trawny &
-// Roumeliotis, ICRA 2010, Sec. V; tests/globalinit/test_instances.h):
+// Roumeliotis, ICRA 2010, Sec. V; rangepose/testing/instances.h):
 // sigma = 0.05 m, robot-to-robot distances 1-2 m, displacements 3-6 m between
-// measurements. With odometry they come from rangepose::sim (examples/common,
-// the paper's Sec. VI: wheel odometry, a range every 3 s); that benchmark is
-// left out when the rangepose_simulation target is not available. Each pool
+// measurements. With odometry they come from rangepose::sim
+// (rangepose/testing/two_robot_simulation.h, the paper's Sec. VI: wheel
+// odometry, a range every 3 s). Each pool
 // of instances is generated once per process (outside the timed loops); each
 // iteration takes the pool's next instance, continuing across runs and
 // repetitions.
@@ -53,15 +53,12 @@
 #include <string>
 #include <vector>
 
-#include "globalinit/test_instances.h"
-#include "rangepose/cost_functions/range_residual.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
+#include "rangepose/cost_functions/range_residual.h"
 #include "rangepose/solvers/estimator.h"
-
-#ifdef RANGEPOSE_BENCH_HAVE_SIMULATION
-#include "two_robot_simulation.h"
-#endif
+#include "rangepose/testing/instances.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 namespace rangepose {
 namespace {
@@ -101,7 +98,6 @@ const Pool& GetNoOdometryPool(int n) {
   return pool;
 }
 
-#ifdef RANGEPOSE_BENCH_HAVE_SIMULATION
 int OdometryPoolSize(int n) {
   if (n <= 10) return 16;
   if (n <= 100) return 8;
@@ -134,8 +130,6 @@ const Pool& GetOdometryPool(int n) {
   }
   return pool;
 }
-#endif  // RANGEPOSE_BENCH_HAVE_SIMULATION
-
 // ---------------------------------------------------------------------------
 // The multi-start Ceres baseline.
 
@@ -357,7 +351,6 @@ BENCHMARK(BM_EstimateNoOdometry)
     ->Arg(500)
     ->Unit(benchmark::kMillisecond);
 
-#ifdef RANGEPOSE_BENCH_HAVE_SIMULATION
 void BM_EstimateWithOdometry(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const Pool& pool = GetOdometryPool(n);
@@ -384,8 +377,6 @@ BENCHMARK(BM_EstimateWithOdometry)
     ->Arg(10000)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
-
-#endif  // RANGEPOSE_BENCH_HAVE_SIMULATION
 
 void MultiStartBenchmark(benchmark::State& state, int grid) {
   const int n = static_cast<int>(state.range(0));

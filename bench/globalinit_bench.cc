@@ -12,12 +12,12 @@
 #include <string>
 #include <vector>
 
-#include "globalinit/outlier_instances.h"
-#include "globalinit/test_instances.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/three_range_solver.h"
+#include "rangepose/testing/instances.h"
+#include "rangepose/testing/outlier_instances.h"
 
 namespace rangepose {
 namespace {

@@ -1,76 +1,26 @@
 // rangepose: the JSON input and output of the `rangepose` command-line
-// program.
+// program. docs/format.md is the reference for both documents (every field,
+// the validation rules and limits, the stages, the exit codes); keep it in
+// step with this file, json_io.cc and estimate_io.cc.
 //
-// Input (metres, radians; strict JSON, UTF-8, at most kMaxInputBytes):
-//   {"measurements": [
-//      {"u": [x, y], "v": [x, y], "range": d, "sigma": s},
-//      ...],
-//    "range_covariance": [[...N x N...]]}   optional; replaces the sigmas
-// A measurement may give "pose1": [x, y, theta] (robot 1's pose in frame {1})
-// instead of, or as well as, "u" (they must then agree), and likewise
-// "pose2" for "v" (robot 2 in frame {2}). "odom1_cov" / "odom2_cov" are the
-// 3 x 3 covariances (order x, y, theta) of that robot's odometry increment
-// from the previous measurement's pose to this one, in the previous pose's
-// frame. Rules:
-//   - "sigma" is required unless "range_covariance" is given (it is then
-//     parsed but not used).
-//   - "odomK_cov" needs "poseK" on this and on the previous measurement; it
-//     is rejected on the first measurement (there is no previous pose).
-//     It must be finite, symmetric and positive semi-definite, with
-//     variances of 0 or within [kMinLength^2, kMaxLength^2] (validation.h).
-//   - Lengths and (range) variances outside validation.h's kMinLength ..
-//     kMaxLength (1e-15 .. 1e15 m) are rejected (ValidateMeasurements).
-//   - Unknown and duplicate fields are rejected, so a typo cannot be ignored.
-//   - Ill-formed UTF-8 is rejected with its byte offset; nesting deeper than
-//     the format needs, a measurement with more values than its fields can
-//     hold, and a range_covariance larger than kMaxRangeCovarianceSize are
-//     rejected as soon as they are seen. The document is read in one pass
-//     without building it in memory, so the memory needed is about that of
-//     the Problem (N measurements) plus the text.
+// In short:
+//   - ParseProblemJson reads {"measurements": [{"u", "v", "range", "sigma",
+//     "pose1", "pose2", "odom1_cov", "odom2_cov"}, ...], "range_covariance"}
+//     (metres, radians; strict UTF-8 JSON of at most kMaxInputBytes) in one
+//     pass, and validates it (ValidateMeasurements, ValidateRangeCovariance,
+//     the odometry fields' own rules). Unknown and duplicate fields are
+//     rejected.
+//   - ReportJson writes a result: "status" ("ok", "ambiguous" or
+//     "unobservable"), "message" (when not ok), "num_measurements", "pose",
+//     "cost", then when present "covariance", "outliers", "minima", and
+//     "stages". No NaN or infinity is ever written as a number.
+//   - StatusJson writes every other failure as {"status", "message"}.
+//   - ExitCode maps a status to the CLI's exit code.
 //
 // Nothing here throws or aborts: every failure is a Status whose message
 // names the field and the 0-based measurement index, e.g.
 //   "measurements[2].range: expected a number, got string".
 // Messages are always valid UTF-8 and at most a few hundred bytes.
-//
-// How the CLI hands these to rangepose::Estimate (cli/estimate_io.h, the
-// default --refine=ceres): with no "odom1_cov" / "odom2_cov" anywhere, the
-// positions u, v (from "pose1" / "pose2" when given) are taken as exact and
-// the headings are not used; once any "odomK_cov" is given, the odometry of
-// both robots is used, so every measurement needs "pose1" and "pose2" and
-// every measurement after the first both "odom1_cov" and "odom2_cov",
-// positive definite. --refine=none uses the positions only.
-//
-// Output (strict JSON: no NaN or infinity is ever written as a number;
-// ReportJson fails instead):
-//   {"status": "ok",                    or "unobservable" (see below)
-//    "num_measurements": N,
-//    "pose": {"x", "y", "theta"},       the final answer: the last stage's
-//    "cost": ..,                        the last stage's cost
-//    "covariance": [[xx, xy, xt],       marginal covariance of (x, y, theta)
-//                   [yx, yy, yt],       (m^2, m rad, rad^2), row-major, when
-//                   [tx, ty, tt]],      it was computed (--refine=ceres
-//                                       without --no_covariance)
-//    "stages": [                        in pipeline order
-//      {"name": "sdwls" | "linear" | "sdwls_relinearized" | "refine",
-//       "pose": {...}, "cost": .. (see Stage::cost),
-//       "seconds": wall time of the stage,
-//       "candidates": [{"x", "y", "theta", "cost", "is_minimum"}],
-//                                       SD-WLS and linear stages only,
-//                                       lowest cost first
-//       "termination", "iterations":    "refine" only (Ceres' termination
-//                                       type, e.g. "CONVERGENCE")
-//       "num_complex_solutions":        "sdwls" with --refine=none
-//       "condition_number":             "linear"}]}
-// Stages: --refine=ceres gives "sdwls" (or "linear"), then
-// "sdwls_relinearized" when odometry is used (unless --no_second_pass), then
-// "refine"; --refine=none gives the first stage alone.
-// An "unobservable" result has "message" right after "status" and no
-// "covariance"; pose, cost and stages are what was found before the
-// observability check failed (exit status 3). Every other failure, and an
-// unobservable input found before any stage ran (e.g. all v equal), is
-//   {"status": "error" | "unobservable" | "solver_failure" |
-//              "internal_error", "message": "..."}   (StatusJson).
 #ifndef RANGEPOSE_CLI_JSON_IO_H_
 #define RANGEPOSE_CLI_JSON_IO_H_
 
@@ -80,10 +30,10 @@
 #include <utility>
 #include <vector>
 
-#include "rangepose/globalinit/linear_five_distance.h"
-#include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/linear_five_distance.h"
+#include "rangepose/globalinit/sdwls_solver.h"
 
 namespace rangepose {
 namespace cli {

@@ -1,5 +1,7 @@
 // rangepose: relative pose of two robots from range measurements (Trawny &
-// Roumeliotis, ICRA 2010), from a JSON file to a JSON answer. See --help.
+// Roumeliotis, ICRA 2010), from a JSON file to a JSON answer. See --help;
+// docs/format.md is the reference for the flags, the JSON input and output
+// and the exit codes.
 #include <gflags/gflags.h>
 
 #include <cerrno>
@@ -14,10 +16,10 @@
 
 #include "estimate_io.h"
 #include "json_io.h"
+#include "rangepose/core/validation.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/squared_distance_model.h"
-#include "rangepose/core/validation.h"
 #include "rangepose/solvers/estimator.h"
 
 #ifndef RANGEPOSE_VERSION
@@ -30,11 +32,12 @@ DEFINE_string(init, "sdwls",
               "sdwls (global SD-WLS, N >= 3) or linear (Zhou & Roumeliotis "
               "5-distance method, N >= 5).");
 DEFINE_string(refine, "ceres",
-              "ceres (the initializer, then with odometry the relinearised "
-              "SD-WLS pass, then Ceres refinement of the maximum-likelihood "
-              "cost (5) from the SD-WLS minima, with the marginal covariance "
-              "and an observability check) or none (the initializer's "
-              "answer alone: one stage, no covariance).");
+              "ceres (the outlier stage, the initializer, with odometry the "
+              "relinearised SD-WLS pass, then Ceres refinement of the "
+              "maximum-likelihood cost (5) from every SD-WLS minimum, with "
+              "the marginal covariance and the observability and ambiguity "
+              "checks) or none (the initializer's answer alone: one stage, "
+              "no covariance).");
 DEFINE_string(loss, "none",
               "Robust loss on the whitened range residuals of the Ceres "
               "refinement: none, huber or cauchy (needs --refine=ceres).");
@@ -49,7 +52,8 @@ DEFINE_bool(no_second_pass, false,
             "sdwls_relinearized; needs --refine=ceres).");
 DEFINE_bool(no_outlier_rejection, false,
             "Use every range: skip the outlier stage (stage "
-            "outlier_rejection; needs --refine=ceres).");
+            "outlier_rejection, which otherwise runs from 8 independent "
+            "ranges, with or without odometry; needs --refine=ceres).");
 
 namespace rangepose {
 namespace cli {
@@ -63,10 +67,14 @@ Usage: rangepose --input=FILE|- [--output=FILE|-] [--init=sdwls|linear]
                  [--refine=ceres|none] [--loss=none|huber|cauchy]
                  [--loss_scale=S] [--no_covariance] [--no_second_pass]
                  [--no_outlier_rejection]
+       rangepose --help | --version
 
-Input (JSON, metres and radians):
+docs/format.md in the source tree describes the flags, the input and the
+output completely, docs/pipeline.md the stages and statuses. In short:
+
+Input (JSON, metres and radians; the answer is frame {2} in frame {1}):
   {"measurements": [
-     {"u": [x, y], "v": [x, y], "range": d, "sigma": s}, ...],
+     {"u": [x, y], "v": [x, y], "range": d, "sigma": s}, ...],    N >= 3
    "range_covariance": [[...N x N...]]}    optional; replaces the sigmas
   u: robot 1's position in frame {1}; v: robot 2's position in frame {2};
   range: measured distance; sigma: its standard deviation.
@@ -79,7 +87,7 @@ Input (JSON, metres and radians):
   measurement needs pose1 and pose2 and every one after the first both
   odom1_cov and odom2_cov (positive definite). With poses but no odomK_cov
   the positions are taken as exact and the headings are unused.
-  Unknown fields are errors.
+  Unknown and duplicate fields are errors.
 
 Output (JSON; never NaN or infinity):
   {"status": "ok", "num_measurements": N,
@@ -87,29 +95,31 @@ Output (JSON; never NaN or infinity):
    "covariance": [[3 x 3]]  (x, y, theta; not with --refine=none or
                              --no_covariance),
    "outliers": [indices of the ranges rejected as outliers]  (when the
-               outlier stage ran: 8 or more independent ranges, no odometry),
+               outlier stage ran: --refine=ceres and 8 or more independent
+               ranges, with or without odometry),
    "minima": [{"x", "y", "theta", "cost", "covariance"}]  (--refine=ceres:
                the refined local minima, best first; one when ok),
-   "stages": [{"name", "pose", "cost", "seconds",
-               "candidates": [{"x", "y", "theta", "cost", "is_minimum"}]}]}
-  Stages: "outlier_rejection" (when it ran), "sdwls" (or "linear";
-  "heading_grid" when SD-WLS fails numerically), "sdwls_relinearized" (with
-  odometry),
-  "refine" (no candidates; "termination", "iterations"); --refine=none
-  gives the first stage only ("sdwls" also has "num_complex_solutions",
-  "linear" "condition_number" with either). SD-WLS costs are
-  (13); the refine cost is 1/2 sum of squared whitened residuals of (5),
-  including the odometry residuals. candidates: every real stationary point,
-  lowest cost first.
+   "stages": [{"name", "pose", "cost", "seconds", ...}]}
+  Stages, in order: "outlier_rejection" (when it ran), "sdwls" (or
+  "heading_grid" when SD-WLS fails numerically, or "linear"),
+  "sdwls_relinearized" (with odometry), "refine" ("termination",
+  "iterations"). The SD-WLS and linear stages list "candidates": every real
+  stationary point of (13) found, lowest cost first, each with its cost and
+  "is_minimum". --refine=none gives the first stage only ("sdwls" also has
+  "num_complex_solutions", "linear" has "condition_number" with either).
+  SD-WLS costs are (13); the refine cost is 1/2 sum of squared whitened
+  residuals of (5), including the odometry residuals.
   Several poses fit about equally well: {"status": "ambiguous", "message",
   then as for ok, with every such minimum under "minima"}, exit status 4.
   Pose not determined: {"status": "unobservable", "message": "...", then the
-  pose, cost and stages that were found}, exit status 3.
-  Other failures: {"status": "error" | "solver_failure" | ...,
+  pose, cost and stages that were found, without covariance}, exit status 3;
+  only {"status", "message"} when found before any stage ran.
+  Other failures: {"status": "error" | "solver_failure" | "internal_error",
   "message": "..."}. The message is also on standard error.
 
-Exit status: 0 ok, 2 bad input or usage, 3 pose not fully determined
-(unobservable), 4 ambiguous, 1 solver or internal failure.)";
+Exit status: 0 ok, 2 bad input or usage ("error"), 3 pose not fully
+determined ("unobservable"), 4 several poses fit ("ambiguous"), 1 solver
+failure or internal error.)";
 
 const char* const kValueFlags[] = {"input",  "output", "init",
                                    "refine", "loss",   "loss_scale"};

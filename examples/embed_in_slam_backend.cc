@@ -14,7 +14,7 @@
 // is computed with ceres::Covariance and printed with 3-sigma bounds next to
 // the truth.
 //
-// The data come from the two-robot simulator (examples/common): two
+// The data come from the two-robot simulator (rangepose/testing): two
 // differential-drive robots with 10 Hz wheel odometry and noisy ranges.
 // The pose chains start from dead reckoning and everything is solved in one
 // batch. That works for up to a few thousand measurements (N = 3000 is 2.5
@@ -45,7 +45,7 @@
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/solvers/estimator.h"
 #include "rangepose/solvers/slam_factors.h"
-#include "two_robot_simulation.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 DEFINE_uint64(seed, 1, "Seed of the simulation's random number generator.");
 DEFINE_int32(num_measurements, 20,

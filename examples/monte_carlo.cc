@@ -5,7 +5,7 @@
 // trials per noise level sigma, robot-to-robot distances 1-2 m, robot 1
 // moving 3-6 m between measurements, both odometry frames attached at the
 // first measurement (u_1 = v_1 = 0). The instances come from the random-walk
-// generator of the tests (tests/globalinit/test_instances.h), so the
+// generator of the tests (rangepose/testing/instances.h), so the
 // examples, tests and benchmarks share one definition of the setting.
 //
 // Fig. 3: position and orientation error against the truth of
@@ -57,11 +57,11 @@
 
 #include "example_flags.h"
 #include "example_output.h"
+#include "rangepose/core/types.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
-#include "test_instances.h"
+#include "rangepose/testing/instances.h"
 
 #ifndef RANGEPOSE_MONTE_CARLO_PLOT_SCRIPT
 #define RANGEPOSE_MONTE_CARLO_PLOT_SCRIPT "plot_monte_carlo.gp"

@@ -5,7 +5,7 @@
 // trials (20 % outliers), at least 90 % (40 %)".
 //
 // Each trial (seed TrialSeed(--seed, k)): the random-walk instance of the
-// tests (tests/globalinit/test_instances.h: robot-to-robot distances 1-2 m,
+// tests (rangepose/testing/instances.h: robot-to-robot distances 1-2 m,
 // robot 1 moving 3-6 m between measurements), N = --num_measurements ranges
 // with noise sigma = --sigma.
 //   clean:     rangepose::Estimate on the uncorrupted ranges (SD-WLS, Ceres
@@ -14,7 +14,7 @@
 //              below except "pipeline": each does what it says).
 //   corrupted: a fraction of the ranges gets an NLOS error z_i += e_i, e_i
 //              uniform in [--min_error, --max_error] (default +0.5..+3 m;
-//              tests/globalinit/outlier_instances.h), then
+//              rangepose/testing/outlier_instances.h), then
 //              rangepose::RejectOutliers, then Estimate on the inliers only
 //              with a Huber loss of scale --loss_scale (2 sigma).
 //   baseline:  Estimate on all corrupted ranges with the same Huber loss and
@@ -58,11 +58,11 @@
 
 #include "example_flags.h"
 #include "example_output.h"
-#include "outlier_instances.h"
-#include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/solvers/estimator.h"
-#include "test_instances.h"
+#include "rangepose/testing/instances.h"
+#include "rangepose/testing/outlier_instances.h"
 
 DEFINE_int32(trials, 1000, "Number of trials (each at every fraction).");
 DEFINE_uint64(seed, 1,

@@ -6,7 +6,7 @@
 // wheel-velocity noise; every 3 s they measure their distance with
 // sigma_d = 0.05 m. Both odometry frames are the robots' poses at the first
 // measurement. The runs come from the two-robot simulator
-// (examples/common/two_robot_simulation.h, rangepose::sim).
+// (rangepose/testing/two_robot_simulation.h, rangepose::sim).
 //
 // Fig. 5b: each trial simulates one run of `--max_measurements` (7)
 // measurements and estimates the relative pose from its first N of them,
@@ -63,10 +63,10 @@
 
 #include "example_flags.h"
 #include "example_output.h"
-#include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/solvers/estimator.h"
-#include "two_robot_simulation.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 #ifndef RANGEPOSE_TWO_ROBOT_EXPERIMENT_PLOT_SCRIPT
 #define RANGEPOSE_TWO_ROBOT_EXPERIMENT_PLOT_SCRIPT \
@@ -214,9 +214,9 @@ rangepose::EstimationProblem FirstMeasurements(
   if (full.has_odometry) {
     const rangepose::OdometryData& o = full.odometry;
     p.odometry.chains[0].poses.assign(o.chains[0].poses.begin(),
-                                   o.chains[0].poses.begin() + n);
+                                      o.chains[0].poses.begin() + n);
     p.odometry.chains[1].poses.assign(o.chains[1].poses.begin(),
-                                   o.chains[1].poses.begin() + n);
+                                      o.chains[1].poses.begin() + n);
     p.odometry.chains[0].increment_covariances.assign(
         o.chains[0].increment_covariances.begin(),
         o.chains[0].increment_covariances.begin() + (n - 1));

@@ -107,7 +107,8 @@ run_bench() {
 
 run_format() {
   local dirs=() d
-  for d in globalinit cli tests bench tools examples cost_functions solvers; do
+  for d in core globalinit cli tests testing bench tools examples cost_functions \
+           solvers; do
     [ -d "$d" ] && dirs+=("$d")
   done
   local files=()

@@ -62,8 +62,8 @@ sanitizer_env() {
   export ASAN_OPTIONS="$common:halt_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1:detect_stack_use_after_return=1"
   export UBSAN_OPTIONS="$common:halt_on_error=1"
   # The instrumented build runs the brute-force references 30-60x slower:
-  # their tests use a fifth of their instances (tests/globalinit/
-  # test_instances.h, ScaledTrialCount). Every test still runs.
+  # their tests use a fifth of their instances (rangepose/testing/
+  # instances.h, ScaledTrialCount). Every test still runs.
   export RANGEPOSE_TEST_SCALE="${RANGEPOSE_TEST_SCALE:-0.2}"
   # No leak suppressions are needed: nothing in Debian's uninstrumented
   # libceres.a, glog or gflags leaks in the suite.

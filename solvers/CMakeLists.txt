@@ -1,6 +1,22 @@
 # solvers/: the estimation pipeline built on globalinit/ and cost_functions/.
-add_library(rangepose_solvers STATIC src/estimator.cc src/chain_smoother.cc
-  src/slam_factors.cc)
+# The pipeline of Estimate(), one file per stage (docs/architecture.md).
+add_library(rangepose_solvers STATIC
+  src/chain_smoother.cc
+  src/diagnosis.cc
+  src/estimator.cc
+  src/estimator_options.cc
+  src/heading_grid.cc
+  src/initialization.cc
+  src/input_checks.cc
+  src/outlier_stage.cc
+  src/range_noise.cc
+  src/readmission.cc
+  src/refinement.cc
+  src/refinement_problem.cc
+  src/slam_factors.cc
+  src/start_selection.cc
+  src/uncertainty.cc
+)
 add_library(rangepose::solvers ALIAS rangepose_solvers)
 set_target_properties(rangepose_solvers PROPERTIES EXPORT_NAME solvers)
 target_include_directories(rangepose_solvers PUBLIC

@@ -4,8 +4,8 @@ include(GoogleTest)
 function(rangepose_add_gtest source)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(${name} PRIVATE ${ARGN} rangepose::testing GTest::gtest
+                        GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "RANGEPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
@@ -35,13 +35,13 @@ file(GLOB _solver_tests CONFIGURE_DEPENDS
 foreach(t ${_solver_tests})
   rangepose_add_gtest(${t} rangepose::solvers)
 endforeach()
-# The wheel-odometry test simulates its data with examples/common.
-target_link_libraries(odometry_estimator_test PRIVATE rangepose_simulation)
 # The chain refinement is internal to the solvers library.
-target_link_libraries(chain_refinement_test PRIVATE rangepose_simulation)
 target_include_directories(chain_refinement_test
                            PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
 
 add_subdirectory(cli)
 add_subdirectory(tools)
 add_subdirectory(examples)
+# The pipeline's stages are internal to the solvers library.
+target_include_directories(pipeline_stages_test
+                           PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)

@@ -35,8 +35,8 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
         " measurements, need at least " + std::to_string(min_measurements) +
         " (3 determine the pose up to a finite set, more make it unique)");
   }
-  const std::string bounds =
-      "between " + FormatNumber(kMinLength) + " and " + FormatNumber(kMaxLength) + " m (got ";
+  const std::string bounds = "between " + FormatNumber(kMinLength) + " and " +
+                             FormatNumber(kMaxLength) + " m (got ";
   const std::string units =
       "): the solvers square it and divide by it, so such a value would "
       "overflow or underflow; check the units (metres)";
@@ -48,20 +48,21 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
       const std::string what = k == 1 ? "robot 1's position in frame {1}"
                                       : "robot 2's position in frame {2}";
       if (!p.allFinite()) {
-        return Status::InvalidArgument(Field(i, name) +
-                                       ": must be finite (got " + FormatVector(p) +
-                                       "): give " + what + " in metres");
+        return Status::InvalidArgument(
+            Field(i, name) + ": must be finite (got " + FormatVector(p) +
+            "): give " + what + " in metres");
       }
       if (p.cwiseAbs().maxCoeff() > kMaxLength) {
         return Status::InvalidArgument(
             Field(i, name) + ": each coordinate must be at most " +
-            FormatNumber(kMaxLength) + " m in magnitude (got " + FormatVector(p) + "): " + what +
-            "; check the units (metres)");
+            FormatNumber(kMaxLength) + " m in magnitude (got " +
+            FormatVector(p) + "): " + what + "; check the units (metres)");
       }
     }
     if (!std::isfinite(m.range) || !(m.range > 0.0)) {
       return Status::InvalidArgument(
-          Field(i, "range") + ": must be finite and > 0 (got " + FormatNumber(m.range) +
+          Field(i, "range") + ": must be finite and > 0 (got " +
+          FormatNumber(m.range) +
           "): the measured distance in metres; drop invalid sensor readings "
           "before calling");
     }
@@ -72,7 +73,8 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
     if (!check_sigma) continue;
     if (!std::isfinite(m.sigma) || !(m.sigma > 0.0)) {
       return Status::InvalidArgument(
-          Field(i, "sigma") + ": must be finite and > 0 (got " + FormatNumber(m.sigma) +
+          Field(i, "sigma") + ": must be finite and > 0 (got " +
+          FormatNumber(m.sigma) +
           "): the standard deviation of the range noise in metres");
     }
     if (!InRange(m.sigma, kMinLength, kMaxLength)) {
@@ -105,8 +107,9 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
     const double variance = covariance(i, i);
     if (variance > 0.0 && !InRange(variance, min_variance, max_variance)) {
       return Status::InvalidArgument(
-          Entry(i, i) + ": a variance must be between " + FormatNumber(min_variance) +
-          " and " + FormatNumber(max_variance) + " m^2 (got " + FormatNumber(variance) +
+          Entry(i, i) + ": a variance must be between " +
+          FormatNumber(min_variance) + " and " + FormatNumber(max_variance) +
+          " m^2 (got " + FormatNumber(variance) +
           "): such a value would overflow or underflow the weights; check "
           "the units (m^2)");
     }
@@ -117,8 +120,8 @@ Status ValidateRangeCovariance(const Eigen::MatrixXd& covariance, int n) {
       if (std::abs(covariance(i, j) - covariance(j, i)) > 1e-9 * scale) {
         return Status::InvalidArgument(
             "range_covariance is not symmetric: [" + std::to_string(i) + "][" +
-            std::to_string(j) + "] = " + FormatNumber(covariance(i, j)) + " but [" +
-            std::to_string(j) + "][" + std::to_string(i) +
+            std::to_string(j) + "] = " + FormatNumber(covariance(i, j)) +
+            " but [" + std::to_string(j) + "][" + std::to_string(i) +
             "] = " + FormatNumber(covariance(j, i)));
       }
     }

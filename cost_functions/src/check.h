@@ -49,8 +49,8 @@ Status InverseCholesky(const std::string& field, const Matrix& covariance,
       (covariance - covariance.transpose()).cwiseAbs().maxCoeff();
   if (asymmetry > 1e-9 * scale) {
     return Status::InvalidArgument(
-        field + " is not symmetric (max |P - P^T| = " + FormatNumber(asymmetry) +
-        "): give a symmetric covariance");
+        field + " is not symmetric (max |P - P^T| = " +
+        FormatNumber(asymmetry) + "): give a symmetric covariance");
   }
   const Matrix symmetric = 0.5 * (covariance + covariance.transpose());
   Eigen::LLT<Matrix> llt(symmetric);

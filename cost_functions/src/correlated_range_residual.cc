@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "check.h"
+#include "rangepose/core/range_model.h"
 #include "rangepose/core/validation.h"
 
 namespace rangepose {
@@ -13,16 +14,6 @@ namespace {
 
 using RowMajorJacobian =
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>;
-
-// e_i = |w_i| - z_i (eq. 1, 3, 5) and n_i = w_i / |w_i| (zero at |w_i| = 0).
-inline double RangeError(double wx, double wy, double range, double* nx,
-                         double* ny) {
-  const double d = std::sqrt(wx * wx + wy * wy);
-  const double scale = d > 0.0 ? 1.0 / d : 0.0;
-  *nx = wx * scale;
-  *ny = wy * scale;
-  return d - range;
-}
 
 Status CheckRangeCovariance(const Eigen::MatrixXd& range_covariance, int n,
                             Eigen::MatrixXd* inverse_cholesky) {
@@ -119,12 +110,13 @@ bool CorrelatedRangeResidual::Evaluate(double const* const* parameters,
   Eigen::Matrix<double, Eigen::Dynamic, 3> de;  // d e / d [x, y, phi].
   if (want_jacobian) de.resize(n, 3);
   for (int i = 0; i < n; ++i) {
-    const double cvx = c * v_(0, i) - s * v_(1, i);
-    const double cvy = s * v_(0, i) + c * v_(1, i);
-    double nx, ny;
-    e(i) = RangeError(q[0] + cvx - u_(0, i), q[1] + cvy - u_(1, i), ranges_(i),
-                      &nx, &ny);
-    if (want_jacobian) de.row(i) << nx, ny, ny * cvx - nx * cvy;
+    // e_i = |w_i| - z_i (eq. 1, 3, 5): the range model with inverse sigma
+    // 1, so n_i = w_i / |w_i|; L^-1 whitens below.
+    const RangeResidualTerms t =
+        EvaluateRangeResidual(q[0], q[1], c, s, u_(0, i), u_(1, i), v_(0, i),
+                              v_(1, i), ranges_(i), /*inv_sigma=*/1.0);
+    e(i) = t.residual;
+    if (want_jacobian) de.row(i) << t.nx, t.ny, t.DThetaRelative();
   }
   const auto L_inv = inverse_cholesky_.triangularView<Eigen::Lower>();
   Eigen::Map<Eigen::VectorXd>(residuals, n) = L_inv * e;
@@ -202,18 +194,23 @@ bool CorrelatedRangeRobotPoseResidual::Evaluate(double const* const* parameters,
   const double c = std::cos(q[2]), s = std::sin(q[2]);
   Eigen::VectorXd e(n);
   Eigen::Matrix<double, Eigen::Dynamic, 3> de_dq;  // d e / d [x, y, phi].
-  Eigen::Matrix2Xd normal(2, n);                   // n_i = w_i / |w_i|.
-  if (jacobians != nullptr) de_dq.resize(n, 3);
+  Eigen::Matrix2Xd de_du, de_dv;  // -n_i and C^T n_i, n_i = w_i / |w_i|.
+  if (jacobians != nullptr) {
+    de_dq.resize(n, 3);
+    de_du.resize(2, n);
+    de_dv.resize(2, n);
+  }
   for (int i = 0; i < n; ++i) {
     const double* u = parameters[1 + robot1_index_[i]];
     const double* v = parameters[robot2_offset + robot2_index_[i]];
-    const double cvx = c * v[0] - s * v[1];
-    const double cvy = s * v[0] + c * v[1];
-    double nx, ny;
-    e(i) =
-        RangeError(q[0] + cvx - u[0], q[1] + cvy - u[1], ranges_(i), &nx, &ny);
-    normal.col(i) << nx, ny;
-    if (jacobians != nullptr) de_dq.row(i) << nx, ny, ny * cvx - nx * cvy;
+    const RangeResidualTerms t = EvaluateRangeResidual(
+        q[0], q[1], c, s, u[0], u[1], v[0], v[1], ranges_(i),
+        /*inv_sigma=*/1.0);  // e_i = |w_i| - z_i, n_i = w_i / |w_i|.
+    e(i) = t.residual;
+    if (jacobians == nullptr) continue;
+    de_dq.row(i) << t.nx, t.ny, t.DThetaRelative();
+    de_du.col(i) << -t.nx, -t.ny;
+    de_dv.col(i) << t.DVx(), t.DVy();
   }
   const auto L_inv = inverse_cholesky_.triangularView<Eigen::Lower>();
   Eigen::Map<Eigen::VectorXd>(residuals, n) = L_inv * e;
@@ -227,19 +224,17 @@ bool CorrelatedRangeRobotPoseResidual::Evaluate(double const* const* parameters,
   }
   // Range i touches one robot-1 and one robot-2 block; its column of L^-1 is
   // zero above row i. de_i/du = -n_i^T, de_i/dv = n_i^T C.
-  Eigen::Matrix2d C;
-  C << c, -s, s, c;
   for (int i = 0; i < n; ++i) {
     const auto column = inverse_cholesky_.col(i).tail(n - i);
     double* j1 = jacobians[1 + robot1_index_[i]];
     if (j1 != nullptr) {
-      RowMajorJacobian(j1, n, 3).block(i, 0, n - i, 2) -=
-          column * normal.col(i).transpose();
+      RowMajorJacobian(j1, n, 3).block(i, 0, n - i, 2) +=
+          column * de_du.col(i).transpose();
     }
     double* j2 = jacobians[robot2_offset + robot2_index_[i]];
     if (j2 != nullptr) {
       RowMajorJacobian(j2, n, 3).block(i, 0, n - i, 2) +=
-          column * (normal.col(i).transpose() * C);
+          column * de_dv.col(i).transpose();
     }
   }
   return true;

@@ -1,45 +1,17 @@
 #include "rangepose/cost_functions/range_residual.h"
 
-#include <cmath>
-
 #include "check.h"
+#include "rangepose/core/range_model.h"
 
 namespace rangepose {
 namespace {
 
-// r = (|w| - z) / sigma with w = p + C(phi) v - u (eq. 1, 3, 5). Fills
-// n = w / (|w| sigma) (zero at |w| = 0) and C v, from which every Jacobian
-// follows: dr/dp = n^T, dr/dphi = n^T J C v, dr/du = -n^T, dr/dv = n^T C.
-struct RangeTerms {
-  double residual;
-  double nx, ny;    // n.
-  double cvx, cvy;  // C v.
-  double c, s;
-};
-
-inline RangeTerms EvaluateRange(const double* relative_pose, double ux,
-                                double uy, double vx, double vy, double range,
-                                double inv_sigma) {
-  RangeTerms t;
-  t.c = std::cos(relative_pose[2]);
-  t.s = std::sin(relative_pose[2]);
-  t.cvx = t.c * vx - t.s * vy;
-  t.cvy = t.s * vx + t.c * vy;
-  const double wx = relative_pose[0] + t.cvx - ux;
-  const double wy = relative_pose[1] + t.cvy - uy;
-  const double d = std::sqrt(wx * wx + wy * wy);
-  t.residual = (d - range) * inv_sigma;
-  const double scale = d > 0.0 ? inv_sigma / d : 0.0;
-  t.nx = wx * scale;
-  t.ny = wy * scale;
-  return t;
-}
-
-inline void RelativePoseJacobian(const RangeTerms& t, double* jacobian) {
+// dr/d(x, y, phi) of the relative pose: n^T [I, J C v] (range_model.h).
+inline void RelativePoseJacobian(const RangeResidualTerms& t,
+                                 double* jacobian) {
   jacobian[0] = t.nx;
   jacobian[1] = t.ny;
-  jacobian[2] =
-      t.ny * t.cvx - t.nx * t.cvy;  // n^T J C v, J C v = [-Cv_y, Cv_x].
+  jacobian[2] = t.DThetaRelative();
 }
 
 }  // namespace
@@ -65,8 +37,9 @@ bool RangeResidual::Evaluate(double const* const* parameters, double* residuals,
                              double** jacobians) const {
   const double* robot1 = parameters[1];
   const double* robot2 = parameters[2];
-  const RangeTerms t = EvaluateRange(parameters[0], robot1[0], robot1[1],
-                                     robot2[0], robot2[1], range_, inv_sigma_);
+  const RangeResidualTerms t =
+      EvaluateRangeResidual(parameters[0], robot1[0], robot1[1], robot2[0],
+                            robot2[1], range_, inv_sigma_);
   residuals[0] = t.residual;
   if (jacobians == nullptr) return true;
   if (jacobians[0] != nullptr) RelativePoseJacobian(t, jacobians[0]);
@@ -76,8 +49,8 @@ bool RangeResidual::Evaluate(double const* const* parameters, double* residuals,
     jacobians[1][2] = 0.0;
   }
   if (jacobians[2] != nullptr) {  // n^T C.
-    jacobians[2][0] = t.c * t.nx + t.s * t.ny;
-    jacobians[2][1] = -t.s * t.nx + t.c * t.ny;
+    jacobians[2][0] = t.DVx();
+    jacobians[2][1] = t.DVy();
     jacobians[2][2] = 0.0;
   }
   return true;
@@ -112,8 +85,8 @@ ceres::CostFunction* FixedPositionRangeResidual::Create(
 bool FixedPositionRangeResidual::Evaluate(double const* const* parameters,
                                           double* residuals,
                                           double** jacobians) const {
-  const RangeTerms t = EvaluateRange(parameters[0], u_.x(), u_.y(), v_.x(),
-                                     v_.y(), range_, inv_sigma_);
+  const RangeResidualTerms t = EvaluateRangeResidual(
+      parameters[0], u_.x(), u_.y(), v_.x(), v_.y(), range_, inv_sigma_);
   residuals[0] = t.residual;
   if (jacobians != nullptr && jacobians[0] != nullptr) {
     RelativePoseJacobian(t, jacobians[0]);

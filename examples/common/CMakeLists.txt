@@ -1,14 +1,6 @@
-# rangepose_simulation (namespace rangepose::sim): the two-robot
-# wheel-odometry and range simulator shared by the examples, the tests and the
-# benchmarks. Not installed.
-#   target_link_libraries(my_target PRIVATE rangepose_simulation)
-#   #include "two_robot_simulation.h"
-add_library(rangepose_simulation STATIC two_robot_simulation.cc)
-add_library(rangepose::simulation ALIAS rangepose_simulation)
-target_include_directories(rangepose_simulation PUBLIC
-  ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(rangepose_simulation PUBLIC rangepose::solvers)
-target_compile_features(rangepose_simulation PUBLIC cxx_std_17)
+# Helpers of the example programs (and of their tests), not installed. The
+# two-robot simulator and the random instances they share with the tests and
+# the benchmarks are in testing/ (rangepose::testing).
 
 # rangepose_example_flags: the examples' command-line handling (gflags
 # definitions, exit status 2 on a bad command line) and their shared output

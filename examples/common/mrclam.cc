@@ -495,7 +495,8 @@ Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
   // Odometry from the identity at t0.
   OdometryData& odo = window->problem.odometry;
   s = IntegrateOdometry(a.odometry, window->t0, window->times, options.odometry,
-                        &odo.chains[0].poses, &odo.chains[0].increment_covariances);
+                        &odo.chains[0].poses,
+                        &odo.chains[0].increment_covariances);
   if (s.ok()) {
     s = IntegrateOdometry(b.odometry, window->t0, window->times,
                           options.odometry, &odo.chains[1].poses,

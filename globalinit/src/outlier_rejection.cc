@@ -12,8 +12,11 @@
 #include <string>
 #include <vector>
 
-#include "rangepose/globalinit/three_range_solver.h"
+#include "rangepose/core/pose_gauss_newton.h"
+#include "rangepose/core/range_model.h"
+#include "rangepose/core/statistics.h"
 #include "rangepose/core/validation.h"
+#include "rangepose/globalinit/three_range_solver.h"
 
 namespace rangepose {
 namespace {
@@ -45,12 +48,13 @@ struct Scorer {
   double threshold_sq = 0.0;  // T, chi-square (1 dof) quantile.
   bool nlos_aware = false;
 
-  // The whitened residual of cost (5), positive when the range is too long.
+  // The whitened residual of cost (5), positive when the range is too long:
+  // the range model's (|w| - z) / sigma negated.
   double Residual(int i, double c, double s, const Pose2& pose) const {
     const RangeMeasurement& m = (*measurements)[i];
-    const double wx = pose.x + c * m.v.x() - s * m.v.y() - m.u.x();
-    const double wy = pose.y + s * m.v.x() + c * m.v.y() - m.u.y();
-    return (m.range - std::sqrt(wx * wx + wy * wy)) * inverse_sigma[i];
+    return -EvaluateRangeResidual(pose.x, pose.y, c, s, m.u.x(), m.u.y(),
+                                  m.v.x(), m.v.y(), m.range, inverse_sigma[i])
+                .residual;
   }
 
   double Rho(double r) const {
@@ -117,65 +121,71 @@ std::vector<int> Complement(const std::vector<int>& inliers, int n) {
   return outliers;
 }
 
-// Gauss-Newton on cost (5), 1/2 sum_i ((|w_i| - z_i) / sigma_i)^2 over
-// `subset`, from `pose`; step halving keeps the cost from rising. Returns
-// false when the normal equations are singular or nothing is finite.
-bool GaussNewtonRefit(const std::vector<RangeMeasurement>& measurements,
-                      const std::vector<int>& subset,
-                      const std::vector<double>& inverse_sigma, Pose2* pose) {
-  auto cost_at = [&](const Pose2& x) {
-    const double c = std::cos(x.theta), s = std::sin(x.theta);
+// Cost (5), 1/2 sum_i ((|w_i| - z_i) / sigma_i)^2 over `subset`, as a
+// MinimizePoseGaussNewton problem.
+class RefitProblem {
+ public:
+  RefitProblem(const std::vector<RangeMeasurement>& measurements,
+               const std::vector<int>& subset,
+               const std::vector<double>& inverse_sigma)
+      : measurements_(measurements),
+        subset_(subset),
+        inverse_sigma_(inverse_sigma) {}
+
+  double Cost(const Pose2& pose) const {
+    const double c = std::cos(pose.theta), s = std::sin(pose.theta);
     double cost = 0.0;
-    for (int i : subset) {
-      const RangeMeasurement& m = measurements[i];
-      const double wx = x.x + c * m.v.x() - s * m.v.y() - m.u.x();
-      const double wy = x.y + s * m.v.x() + c * m.v.y() - m.u.y();
-      const double r =
-          (std::sqrt(wx * wx + wy * wy) - m.range) * inverse_sigma[i];
+    for (int i : subset_) {
+      const double r = Evaluate(pose, c, s, i).residual;
       cost += r * r;
     }
     return 0.5 * cost;
-  };
-  double cost = cost_at(*pose);
-  for (int it = 0; it < 10; ++it) {
-    const double c = std::cos(pose->theta), s = std::sin(pose->theta);
-    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int i : subset) {
-      const RangeMeasurement& m = measurements[i];
-      const double cvx = c * m.v.x() - s * m.v.y();
-      const double cvy = s * m.v.x() + c * m.v.y();
-      const double wx = pose->x + cvx - m.u.x();
-      const double wy = pose->y + cvy - m.u.y();
-      const double d = std::sqrt(wx * wx + wy * wy);
-      if (!(d > 0.0)) continue;  // not differentiable there.
-      const double is = inverse_sigma[i];
-      const double r = (d - m.range) * is;
-      // d|w| / d(x, y, theta) = w^T [I, J C v] / |w|.
-      const Eigen::Vector3d jac(wx / d * is, wy / d * is,
-                                (-wx * cvy + wy * cvx) / d * is);
-      H.noalias() += jac * jac.transpose();
-      g += r * jac;
-    }
-    const Eigen::Vector3d step = H.ldlt().solve(-g);
-    if (!step.allFinite()) return false;
-    double scale = 1.0;
-    bool improved = false;
-    for (int halving = 0; halving < 10; ++halving, scale *= 0.5) {
-      Pose2 trial{pose->x + scale * step(0), pose->y + scale * step(1),
-                  WrapAngle(pose->theta + scale * step(2))};
-      const double trial_cost = cost_at(trial);
-      if (trial_cost <= cost) {
-        *pose = trial;
-        cost = trial_cost;
-        improved = true;
-        break;
-      }
-    }
-    // Converged: the step is below 1e-10 of a standard deviation.
-    if (!improved || step.dot(H * step) < 1e-20) break;
   }
-  return std::isfinite(cost);
+
+  void Linearize(const Pose2& pose, Eigen::Matrix3d* jtj,
+                 Eigen::Vector3d* jtr) const {
+    const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+    jtj->setZero();
+    jtr->setZero();
+    for (int i : subset_) {
+      const RangeResidualTerms t = Evaluate(pose, c, s, i);
+      if (!(t.distance > 0.0)) continue;  // not differentiable there.
+      const Eigen::Vector3d jac(t.nx, t.ny, t.DThetaRelative());
+      jtj->noalias() += jac * jac.transpose();
+      *jtr += t.residual * jac;
+    }
+  }
+
+ private:
+  RangeResidualTerms Evaluate(const Pose2& pose, double c, double s,
+                              int i) const {
+    const RangeMeasurement& m = measurements_[i];
+    return EvaluateRangeResidual(pose.x, pose.y, c, s, m.u.x(), m.u.y(),
+                                 m.v.x(), m.v.y(), m.range, inverse_sigma_[i]);
+  }
+
+  const std::vector<RangeMeasurement>& measurements_;
+  const std::vector<int>& subset_;
+  const std::vector<double>& inverse_sigma_;
+};
+
+// Gauss-Newton on cost (5) over `subset` from `pose`: at most 10 steps, step
+// halving (up to 10 times) keeps the cost from rising (an equal cost is
+// accepted), converged once the step is below 1e-10 of a standard
+// deviation. Returns false when the normal equations give a non-finite step
+// or the cost is not finite.
+bool GaussNewtonRefit(const std::vector<RangeMeasurement>& measurements,
+                      const std::vector<int>& subset,
+                      const std::vector<double>& inverse_sigma, Pose2* pose) {
+  PoseGaussNewtonOptions options;
+  options.max_iterations = 10;
+  options.max_step_halvings = 10;
+  options.accept_equal_cost = true;
+  options.relative_cost_tolerance = 0.0;
+  options.step_information_tolerance = 1e-20;
+  const PoseGaussNewtonSummary summary = MinimizePoseGaussNewton(
+      RefitProblem(measurements, subset, inverse_sigma), options, pose);
+  return !summary.singular && std::isfinite(summary.cost);
 }
 
 double Seconds(std::chrono::steady_clock::time_point start) {
@@ -224,21 +234,7 @@ bool OutlierRejectionOptions::IsValid(std::string* error) const {
 }
 
 double InlierThresholdSigmas(double probability) {
-  if (!(probability > 0.0 && probability < 1.0)) {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-  // Solve erf(q / sqrt(2)) = p by bisection (monotone; 200 halvings reach
-  // the resolution of a double).
-  double lo = 0.0, hi = 40.0;
-  for (int it = 0; it < 200 && hi - lo > 0.0; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    if (std::erf(mid / std::sqrt(2.0)) < probability) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-  }
-  return 0.5 * (lo + hi);
+  return TwoSidedNormalQuantile(probability);
 }
 
 OutlierRejectionResult RejectOutliers(

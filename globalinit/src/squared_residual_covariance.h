@@ -21,9 +21,9 @@
 #include <memory>
 #include <vector>
 
-#include "rangepose/globalinit/odometry.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/odometry.h"
 
 namespace rangepose {
 namespace internal {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 
+#include "rangepose/core/range_model.h"
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/range_residual.h"
 #include "rangepose/globalinit/odometry.h"
@@ -43,7 +44,8 @@ void SmoothOdometryChains(const EstimationProblem& problem,
                           std::vector<Pose2>* robot2) {
   const OdometryData& odo = problem.odometry;
   const int n = static_cast<int>(problem.measurements.size());
-  const Eigen::Matrix2d C = relative.rotation();
+  const double cos_relative = std::cos(relative.theta);
+  const double sin_relative = std::sin(relative.theta);
   std::vector<Vector6d> predicted(n), filtered(n);
   std::vector<Matrix6d> predicted_cov(n), filtered_cov(n), transition(n);
   Vector6d x = Stack(odo.chains[0].poses[0], odo.chains[1].poses[0]);
@@ -73,19 +75,20 @@ void SmoothOdometryChains(const EstimationProblem& problem,
     }
     predicted[k] = x;
     predicted_cov[k] = P;
-    // Range update: z = |p + C v - u|.
+    // Range update: z = |p + C v - u| (the range model unwhitened), with
+    // dz/du = -n^T, dz/dv = n^T C, n = w / |w|.
     const RangeMeasurement& m = problem.measurements[k];
-    const Eigen::Vector2d u = x.segment<2>(0), v = x.segment<2>(3);
-    const Eigen::Vector2d w = relative.translation() + C * v - u;
-    const double range = w.norm();
-    if (range > 1e-9 && variances[k] > 0.0) {
-      Eigen::Matrix<double, 1, 6> H = Eigen::Matrix<double, 1, 6>::Zero();
-      H.segment<2>(0) = -w.transpose() / range;
-      H.segment<2>(3) = w.transpose() * C / range;
+    const RangeResidualTerms t =
+        EvaluateRangeResidual(relative.x, relative.y, cos_relative,
+                              sin_relative, x(0), x(1), x(3), x(4), m.range,
+                              /*inv_sigma=*/1.0);
+    if (t.distance > 1e-9 && variances[k] > 0.0) {
+      Eigen::Matrix<double, 1, 6> H;
+      H << -t.nx, -t.ny, 0.0, t.DVx(), t.DVy(), 0.0;
       const Vector6d PH = P * H.transpose();
       const double S = H.dot(PH.transpose()) + variances[k];
       const Vector6d K = PH / S;
-      x += K * (m.range - range);
+      x -= K * t.residual;  // K (z - |w|)
       x(2) = WrapAngle(x(2));
       x(5) = WrapAngle(x(5));
       // Joseph form, kept symmetric.

@@ -37,10 +37,10 @@
 #include <vector>
 
 #include "estimate_io.h"
-#include "globalinit/test_instances.h"
 #include "json_io.h"
 #include "rangepose/core/validation.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace cli {

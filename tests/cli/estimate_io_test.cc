@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "globalinit/test_instances.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace cli {

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "json_io.h"
-#include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/squared_distance_model.h"
 
 namespace rangepose {
 namespace cli {

@@ -10,8 +10,8 @@
 #include <cstdio>
 #include <vector>
 
-#include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/sdwls_solver.h"
 
 namespace {
 

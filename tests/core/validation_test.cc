@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "globalinit/test_instances.h"
 #include "rangepose/globalinit/sdwls_solver.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

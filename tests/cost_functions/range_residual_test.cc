@@ -12,8 +12,8 @@
 #include <random>
 #include <vector>
 
-#include "globalinit/test_instances.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

@@ -1,9 +1,7 @@
-# Tests of examples/: the two-robot simulator (two_robot_simulation_test) and
-# the example programs, each run with ctest (it must exit with status 0).
-if(TARGET rangepose_simulation)
-  rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/two_robot_simulation_test.cc
-    rangepose_simulation)
-endif()
+# Tests of examples/: the two-robot simulator (two_robot_simulation_test; it
+# is in testing/, rangepose::testing, which every test links) and the example
+# programs, each run with ctest (it must exit with status 0).
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/two_robot_simulation_test.cc)
 
 if(TARGET embed_in_slam_backend)
   # The default run, and the whole-pipeline seed, with a truth check: the

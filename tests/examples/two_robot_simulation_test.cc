@@ -1,9 +1,9 @@
-// The two-robot simulator (examples/common/two_robot_simulation.h): sizes and
+// The two-robot simulator (rangepose/testing/two_robot_simulation.h): sizes and
 // defaults, noise-free runs, consistency of the truth with the world
 // trajectories, the O(steps) increment covariance against
 // PropagateOdometryCovariance, statistical consistency of the odometry
 // covariances, determinism, large N and option validation.
-#include "two_robot_simulation.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 #include <gtest/gtest.h>
 
@@ -109,9 +109,11 @@ TEST(TwoRobotSimulationTest, NoiseFreeOdometryIsTruthAndRangesAreExact) {
   const TwoRobotSimulation s = Simulate(options, 7);
   const OdometryData& odo = s.problem.odometry;
   for (int i = 0; i < 40; ++i) {
-    EXPECT_LT(PoseDistance(odo.chains[0].poses[i], s.robot1_true_poses[i]), 1e-9)
+    EXPECT_LT(PoseDistance(odo.chains[0].poses[i], s.robot1_true_poses[i]),
+              1e-9)
         << i;
-    EXPECT_LT(PoseDistance(odo.chains[1].poses[i], s.robot2_true_poses[i]), 1e-9)
+    EXPECT_LT(PoseDistance(odo.chains[1].poses[i], s.robot2_true_poses[i]),
+              1e-9)
         << i;
     const RangeMeasurement& m = s.problem.measurements[i];
     EXPECT_EQ(m.range, s.true_ranges[i]);

@@ -37,11 +37,11 @@
 
 #include "estimate_io.h"
 #include "json_io.h"
+#include "rangepose/core/status.h"
+#include "rangepose/core/validation.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/squared_distance_model.h"
-#include "rangepose/core/status.h"
-#include "rangepose/core/validation.h"
 #include "rangepose/solvers/estimator.h"
 
 namespace rangepose {

@@ -11,9 +11,9 @@
 #include <sstream>
 #include <vector>
 
-#include "globalinit/test_instances.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

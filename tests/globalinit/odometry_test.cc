@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "../../globalinit/src/squared_residual_covariance.h"
-#include "globalinit/test_instances.h"
 #include "rangepose/globalinit/sdwls_solver.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

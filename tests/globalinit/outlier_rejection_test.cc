@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "globalinit/outlier_instances.h"
-#include "globalinit/test_instances.h"
+#include "rangepose/testing/instances.h"
+#include "rangepose/testing/outlier_instances.h"
 
 namespace rangepose {
 namespace {

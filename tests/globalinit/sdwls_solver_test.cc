@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "globalinit/test_instances.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "globalinit/test_instances.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

@@ -15,7 +15,7 @@
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
 #include "rangepose/cost_functions/range_residual.h"
-#include "two_robot_simulation.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 namespace rangepose {
 namespace {

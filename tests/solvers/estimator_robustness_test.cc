@@ -12,9 +12,9 @@
 #include <random>
 #include <vector>
 
-#include "globalinit/outlier_instances.h"
-#include "globalinit/test_instances.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/testing/instances.h"
+#include "rangepose/testing/outlier_instances.h"
 
 namespace rangepose {
 namespace {

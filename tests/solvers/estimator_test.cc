@@ -28,8 +28,8 @@
 #include <utility>
 #include <vector>
 
-#include "globalinit/test_instances.h"
 #include "rangepose/globalinit/sdwls_solver.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {
@@ -109,8 +109,10 @@ class JointModel {
           odo.chains[0].poses[k - 1].Inverse().Compose(odo.chains[0].poses[k]));
       m2_.push_back(
           odo.chains[1].poses[k - 1].Inverse().Compose(odo.chains[1].poses[k]));
-      s1_.push_back(InverseCholesky(odo.chains[0].increment_covariances[k - 1]));
-      s2_.push_back(InverseCholesky(odo.chains[1].increment_covariances[k - 1]));
+      s1_.push_back(
+          InverseCholesky(odo.chains[0].increment_covariances[k - 1]));
+      s2_.push_back(
+          InverseCholesky(odo.chains[1].increment_covariances[k - 1]));
     }
   }
   int num_parameters() const { return 3 + 6 * (n_ - 1); }
@@ -1029,7 +1031,8 @@ TEST(EstimatorTest, BadInputGetsInvalidArgument) {
   bad.odometry.chains[0].poses.pop_back();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.chains[0].increment_covariances[1] = -Eigen::Matrix3d::Identity();
+  bad.odometry.chains[0].increment_covariances[1] =
+      -Eigen::Matrix3d::Identity();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
   bad.odometry.chains[1].increment_covariances.pop_back();

@@ -31,8 +31,8 @@
 #include <utility>
 #include <vector>
 
-#include "globalinit/test_instances.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

@@ -1,5 +1,5 @@
 // The pipeline with simulated wheel odometry (the seed paper's Sec. VI):
-// two differential-drive robots (rangepose::sim, examples/common), 10 Hz
+// two differential-drive robots (rangepose::sim, rangepose/testing), 10 Hz
 // wheel odometry with 8 mm/s wheel-velocity noise, range noise 0.05 m, 4 to
 // 7 measurements 3 s apart. Checks the covariance consistency (NEES) and that
 // modelling the odometry uncertainty does not make the errors worse.
@@ -12,9 +12,9 @@
 #include <random>
 #include <vector>
 
-#include "globalinit/outlier_instances.h"
 #include "rangepose/solvers/estimator.h"
-#include "two_robot_simulation.h"
+#include "rangepose/testing/outlier_instances.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 namespace rangepose {
 namespace {
@@ -24,7 +24,7 @@ struct Trial {
   Pose2 truth;
 };
 
-// The default simulation (examples/common/two_robot_simulation.h): 10 Hz
+// The default simulation (rangepose/testing/two_robot_simulation.h): 10 Hz
 // wheel odometry with 8 mm/s noise per wheel, wheel base 0.35 m, range noise
 // 0.05 m, measurements 3 s apart, robots in a 4 m x 5 m area.
 Trial MakeTrial(int seed) {

@@ -8,8 +8,8 @@
 #include <array>
 #include <vector>
 
-#include "globalinit/test_instances.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/testing/instances.h"
 
 namespace rangepose {
 namespace {

@@ -34,8 +34,8 @@
 #include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
-#include <cmath>
 
+#include "rangepose/core/range_model.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
 
@@ -51,16 +51,10 @@ class RangeFunctor {
   template <typename T>
   bool operator()(const T* relative_pose, const T* robot1_pose,
                   const T* robot2_pose, T* residual) const {
-    using std::cos;
-    using std::sin;
-    using std::sqrt;
-    const T c = cos(relative_pose[2]);
-    const T s = sin(relative_pose[2]);
-    const T wx = relative_pose[0] + c * robot2_pose[0] - s * robot2_pose[1] -
-                 robot1_pose[0];
-    const T wy = relative_pose[1] + s * robot2_pose[0] + c * robot2_pose[1] -
-                 robot1_pose[1];
-    residual[0] = (sqrt(wx * wx + wy * wy) - range_) * inv_sigma_;
+    residual[0] = (PredictedRange(relative_pose, robot1_pose[0], robot1_pose[1],
+                                  robot2_pose[0], robot2_pose[1]) -
+                   range_) *
+                  inv_sigma_;
     return true;
   }
 
@@ -81,14 +75,10 @@ class FixedPositionRangeFunctor {
 
   template <typename T>
   bool operator()(const T* relative_pose, T* residual) const {
-    using std::cos;
-    using std::sin;
-    using std::sqrt;
-    const T c = cos(relative_pose[2]);
-    const T s = sin(relative_pose[2]);
-    const T wx = relative_pose[0] + c * v_.x() - s * v_.y() - u_.x();
-    const T wy = relative_pose[1] + s * v_.x() + c * v_.y() - u_.y();
-    residual[0] = (sqrt(wx * wx + wy * wy) - range_) * inv_sigma_;
+    residual[0] =
+        (PredictedRange(relative_pose, u_.x(), u_.y(), v_.x(), v_.y()) -
+         range_) *
+        inv_sigma_;
     return true;
   }
 

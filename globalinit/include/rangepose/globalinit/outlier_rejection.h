@@ -44,9 +44,9 @@
 #include <string>
 #include <vector>
 
-#include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/sdwls_solver.h"
 
 namespace rangepose {
 

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "rangepose/globalinit/odometry.h"
-#include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
+#include "rangepose/globalinit/odometry.h"
+#include "rangepose/globalinit/squared_distance_model.h"
 
 namespace rangepose {
 

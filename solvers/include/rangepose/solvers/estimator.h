@@ -46,11 +46,11 @@
 #include <string>
 #include <vector>
 
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
 #include "rangepose/globalinit/odometry.h"
 #include "rangepose/globalinit/outlier_rejection.h"
 #include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/core/status.h"
-#include "rangepose/core/types.h"
 
 namespace rangepose {
 

@@ -1,4 +1,4 @@
-#include "two_robot_simulation.h"
+#include "rangepose/testing/two_robot_simulation.h"
 
 #include <algorithm>
 #include <cmath>

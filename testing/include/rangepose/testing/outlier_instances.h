@@ -1,13 +1,14 @@
 // rangepose tests, benchmarks and examples: non-line-of-sight (NLOS)
-// outliers on top of the seeded instances of test_instances.h.
+// outliers on top of the seeded instances of rangepose/testing/instances.h
+// (CMake target rangepose::testing).
 //
 // An NLOS range is too long: the signal took a longer, reflected path. A
 // chosen fraction of the ranges gets z_i += e_i, e_i uniform in
 // [min_error, max_error] (default 0.5-3 m, i.e. 10-60 sigma at sigma =
 // 0.05 m); the noise of the range stays. Header-only, deterministic given
 // the seed (std::mt19937_64).
-#ifndef RANGEPOSE_TESTS_GLOBALINIT_OUTLIER_INSTANCES_H_
-#define RANGEPOSE_TESTS_GLOBALINIT_OUTLIER_INSTANCES_H_
+#ifndef RANGEPOSE_TESTING_OUTLIER_INSTANCES_H_
+#define RANGEPOSE_TESTING_OUTLIER_INSTANCES_H_
 
 #include <algorithm>
 #include <cmath>
@@ -56,4 +57,4 @@ inline std::vector<int> AddNlosOutliers(std::vector<RangeMeasurement>* ms,
 }  // namespace testing
 }  // namespace rangepose
 
-#endif  // RANGEPOSE_TESTS_GLOBALINIT_OUTLIER_INSTANCES_H_
+#endif  // RANGEPOSE_TESTING_OUTLIER_INSTANCES_H_

@@ -1,4 +1,5 @@
-// rangepose tests and benchmarks: seeded random instances with ground truth.
+// rangepose tests, benchmarks and examples: seeded random instances with
+// ground truth (CMake target rangepose::testing).
 //
 // Two geometries:
 //  - kRandomWalk, the seed paper's simulation (Trawny & Roumeliotis, ICRA
@@ -9,8 +10,8 @@
 // Ranges are the true distances (eq. 1) plus N(0, R) noise (eq. 4), R
 // diagonal or full (random SPD, correlated noise drawn through Cholesky).
 // Header-only; everything is deterministic given the seed (std::mt19937_64).
-#ifndef RANGEPOSE_TESTS_GLOBALINIT_TEST_INSTANCES_H_
-#define RANGEPOSE_TESTS_GLOBALINIT_TEST_INSTANCES_H_
+#ifndef RANGEPOSE_TESTING_INSTANCES_H_
+#define RANGEPOSE_TESTING_INSTANCES_H_
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -365,4 +366,4 @@ class ReferenceSdWls {
 }  // namespace testing
 }  // namespace rangepose
 
-#endif  // RANGEPOSE_TESTS_GLOBALINIT_TEST_INSTANCES_H_
+#endif  // RANGEPOSE_TESTING_INSTANCES_H_

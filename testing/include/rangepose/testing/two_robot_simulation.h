@@ -1,7 +1,7 @@
 // rangepose::sim: a simulated encounter of two differential-drive robots with
 // wheel odometry and robot-to-robot ranges, the setting of Trawny &
 // Roumeliotis (ICRA 2010, Sec. V-VI). Shared by the examples, the tests and
-// the benchmarks (CMake target rangepose_simulation).
+// the benchmarks (CMake target rangepose::testing).
 //
 // Two robots drive randomly in a rectangular area (default 4 m x 5 m) and
 // steer back towards its centre when they stray from it. Each integrates its
@@ -29,8 +29,8 @@
 // (the noises are standard normal draws scaled by their sigmas), so with the
 // same seed the true motion is the same whether or not noise is added and
 // whatever its size; only the motion options change it.
-#ifndef RANGEPOSE_EXAMPLES_COMMON_TWO_ROBOT_SIMULATION_H_
-#define RANGEPOSE_EXAMPLES_COMMON_TWO_ROBOT_SIMULATION_H_
+#ifndef RANGEPOSE_TESTING_TWO_ROBOT_SIMULATION_H_
+#define RANGEPOSE_TESTING_TWO_ROBOT_SIMULATION_H_
 
 #include <Eigen/Core>
 #include <random>
@@ -193,4 +193,4 @@ class IncrementCovariance {
 }  // namespace sim
 }  // namespace rangepose
 
-#endif  // RANGEPOSE_EXAMPLES_COMMON_TWO_ROBOT_SIMULATION_H_
+#endif  // RANGEPOSE_TESTING_TWO_ROBOT_SIMULATION_H_

@@ -1,0 +1,150 @@
+#include "input_checks.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "range_noise.h"
+#include "rangepose/core/format.h"
+#include "rangepose/core/validation.h"
+#include "rangepose/globalinit/odometry.h"
+#include "tunables.h"
+
+namespace rangepose {
+namespace internal {
+namespace {
+
+Status ValidateOdometry(const EstimationProblem& problem) {
+  const OdometryData& odometry = problem.odometry;
+  const size_t n = problem.measurements.size();
+  if (odometry.chains[0].poses.size() != n ||
+      odometry.chains[1].poses.size() != n) {
+    return Status::InvalidArgument(
+        "odometry: need one pose per measurement for each robot (got " +
+        std::to_string(odometry.chains[0].poses.size()) + " and " +
+        std::to_string(odometry.chains[1].poses.size()) + " for " +
+        std::to_string(n) + " measurements)");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const RangeMeasurement& m = problem.measurements[i];
+    const double tol =
+        tunables::kOdometryPositionTolerance * (1.0 + m.u.norm() + m.v.norm());
+    if ((odometry.chains[0].poses[i].translation() - m.u).norm() > tol ||
+        (odometry.chains[1].poses[i].translation() - m.v).norm() > tol) {
+      return Status::InvalidArgument(
+          "measurements[" + std::to_string(i) +
+          "]: the odometry poses' positions must equal u and v");
+    }
+  }
+  for (int robot = 0; robot < 2; ++robot) {
+    const OdometryChain& chain = odometry.chains[robot];
+    const Status status =
+        ValidateOdometryChain(chain.poses, chain.increment_covariances);
+    if (!status.ok()) {
+      return Status::InvalidArgument("robot " + std::to_string(robot + 1) +
+                                     " " + status.message());
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ValidateInput(const EstimationProblem& problem,
+                     const EstimatorOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    return Status::InvalidArgument("EstimatorOptions: " + error);
+  }
+  Status status = ValidateMeasurements(problem.measurements, 3,
+                                       !problem.has_range_covariance);
+  if (status.ok() && problem.has_range_covariance) {
+    status =
+        ValidateRangeCovariance(problem.range_covariance,
+                                static_cast<int>(problem.measurements.size()));
+  }
+  if (status.ok() && problem.has_odometry) status = ValidateOdometry(problem);
+  return status;
+}
+
+Status CheckObservableGeometry(const EstimationProblem& problem,
+                               double rigid_formation_sigmas) {
+  Status status = CheckRotationObservable(problem.measurements);
+  if (status.ok()) status = CheckDistinctPlaces(problem.measurements);
+  if (status.ok())
+    status = CheckRigidFormation(problem, rigid_formation_sigmas);
+  return status;
+}
+
+Status CheckDistinctPlaces(const std::vector<RangeMeasurement>& ms) {
+  double scale = 0.0;
+  for (const RangeMeasurement& m : ms) {
+    scale = std::max({scale, m.u.cwiseAbs().maxCoeff(),
+                      m.v.cwiseAbs().maxCoeff(), std::abs(m.range)});
+  }
+  const double tol = tunables::kSamePlaceTolerance * std::max(scale, 1e-300);
+  std::vector<size_t> distinct;
+  for (size_t i = 0; i < ms.size() && distinct.size() < 3; ++i) {
+    bool known = false;
+    for (size_t j : distinct) {
+      known = known || ((ms[i].u - ms[j].u).norm() <= tol &&
+                        (ms[i].v - ms[j].v).norm() <= tol);
+    }
+    if (!known) distinct.push_back(i);
+  }
+  if (distinct.size() >= 3) return Status::Ok();
+  return Status::Unobservable(
+      "the measurements were taken at only " + std::to_string(distinct.size()) +
+      " distinct pairs of places (u_i, v_i): each pair gives one distance "
+      "equation, so the translation and rotation are not determined; "
+      "measure at three or more places along more varied motion");
+}
+
+double RigidFormationResidual(const std::vector<RangeMeasurement>& ms) {
+  Eigen::Vector2d mean_u = Eigen::Vector2d::Zero(),
+                  mean_v = Eigen::Vector2d::Zero();
+  for (const RangeMeasurement& m : ms) {
+    mean_u += m.u;
+    mean_v += m.v;
+  }
+  mean_u /= static_cast<double>(ms.size());
+  mean_v /= static_cast<double>(ms.size());
+  double dot = 0.0, cross = 0.0;
+  for (const RangeMeasurement& m : ms) {
+    const Eigen::Vector2d a = m.u - mean_u, b = m.v - mean_v;
+    dot += a.dot(b);
+    cross += a.y() * b.x() - a.x() * b.y();
+  }
+  const Eigen::Matrix2d R =
+      Eigen::Rotation2Dd(std::atan2(cross, dot)).toRotationMatrix();
+  double sum = 0.0;
+  for (const RangeMeasurement& m : ms) {
+    sum += (m.u - mean_u - R * (m.v - mean_v)).squaredNorm();
+  }
+  return std::sqrt(sum / static_cast<double>(ms.size()));
+}
+
+Status CheckRigidFormation(const EstimationProblem& problem,
+                           double rigid_formation_sigmas) {
+  if (!(rigid_formation_sigmas > 0.0)) return Status::Ok();
+  const std::vector<RangeMeasurement>& ms = problem.measurements;
+  double variance = 0.0;
+  for (size_t i = 0; i < ms.size(); ++i) variance += RangeVariance(problem, i);
+  const double sigma = std::sqrt(variance / static_cast<double>(ms.size()));
+  const double residual = RigidFormationResidual(ms);
+  if (residual < rigid_formation_sigmas * sigma) {
+    return Status::Unobservable(
+        "the robots moved in rigid formation (u_i = R v_i + t up to " +
+        FormatNumber(residual, 3) + " m RMS, below " +
+        FormatNumber(rigid_formation_sigmas, 3) + " range sigmas of " +
+        FormatNumber(sigma, 3) +
+        " m): the ranges do not determine the translation (the bearing from "
+        "robot 1 to robot 2 is lost); the robots must move differently from "
+        "each other between measurements");
+  }
+  return Status::Ok();
+}
+
+}  // namespace internal
+}  // namespace rangepose

@@ -1,0 +1,48 @@
+// rangepose internal, pipeline stage "input checks": is the input well
+// formed, and can it determine the pose at all? Every failure is a Status
+// that names the field or the geometry and says what to do.
+#ifndef RANGEPOSE_SOLVERS_SRC_INPUT_CHECKS_H_
+#define RANGEPOSE_SOLVERS_SRC_INPUT_CHECKS_H_
+
+#include <vector>
+
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
+#include "rangepose/solvers/estimator.h"
+
+namespace rangepose {
+namespace internal {
+
+// Options (EstimatorOptions::IsValid), measurements, range covariance and
+// odometry (one pose per measurement per robot, positions equal to u and v,
+// valid increment covariances): kInvalidArgument on the first problem.
+Status ValidateInput(const EstimationProblem& problem,
+                     const EstimatorOptions& options);
+
+// Geometry that leaves the pose undetermined (kUnobservable): one robot
+// never moved (CheckRotationObservable), fewer than three distinct pairs of
+// places (CheckDistinctPlaces), or both robots moved in rigid formation
+// (CheckRigidFormation, skipped when rigid_formation_sigmas is 0).
+Status CheckObservableGeometry(const EstimationProblem& problem,
+                               double rigid_formation_sigmas);
+
+// Measurements repeated at the same pair of places (u_i, v_i) carry one
+// equation between them; fewer than three distinct pairs leave a family of
+// poses (the SD-WLS system (13) is then singular).
+Status CheckDistinctPlaces(const std::vector<RangeMeasurement>& measurements);
+
+// The RMS residual of the best 2-D rigid fit u_i ~ R v_i + t (Procrustes).
+// When it is ~0, every range is |t' + R' v_i - u_i| for one circle of poses
+// (R' = R, t' on a circle around t), and the ranges cannot tell them apart.
+double RigidFormationResidual(
+    const std::vector<RangeMeasurement>& measurements);
+
+// kUnobservable when RigidFormationResidual is below rigid_formation_sigmas
+// times the ranges' RMS sigma.
+Status CheckRigidFormation(const EstimationProblem& problem,
+                           double rigid_formation_sigmas);
+
+}  // namespace internal
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_SOLVERS_SRC_INPUT_CHECKS_H_
