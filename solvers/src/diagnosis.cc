@@ -12,9 +12,16 @@ namespace rangepose {
 namespace internal {
 
 double AmbiguityThreshold(const EstimatorOptions& options) {
-  return options.ambiguity_probability > 0.0
-             ? ChiSquareQuantile(options.ambiguity_probability, 3)
-             : 0.0;
+  const double p = options.ambiguity_probability;
+  if (!(p > 0.0)) return 0.0;
+  // The quantile costs microseconds; a run asks for one probability.
+  thread_local double cached_probability = -1.0;
+  thread_local double cached_quantile = 0.0;
+  if (p != cached_probability) {
+    cached_quantile = ChiSquareQuantile(p, 3);
+    cached_probability = p;
+  }
+  return cached_quantile;
 }
 
 void Diagnose(const EstimationProblem& problem, const EstimatorOptions& options,
@@ -29,7 +36,7 @@ void Diagnose(const EstimationProblem& problem, const EstimatorOptions& options,
   result->minima.push_back(
       {best_pose, best.summary.final_cost, u.has_covariance, u.covariance});
   // Alternatives inside the best one's 3-sigma region are the same answer.
-  const double same_answer = ChiSquareQuantile(
+  static const double same_answer = ChiSquareQuantile(
       TwoSidedNormalProbability(tunables::kSameAnswerSigmas), 3);
   std::string unobservable = u.observable ? "" : u.why;
   for (size_t k = 1; k < solutions.size(); ++k) {

@@ -46,8 +46,7 @@ class RangeOnlyCost {
 
   double Cost(const Pose2& pose) const {
     Eigen::VectorXd r;
-    Eigen::MatrixXd J;
-    Evaluate(pose, &r, &J);
+    Evaluate(pose, &r, nullptr);
     return 0.5 * r.squaredNorm();
   }
 
@@ -65,7 +64,7 @@ class RangeOnlyCost {
     const Eigen::Index n = static_cast<Eigen::Index>(ms_.size());
     const bool whiten = whitening_.size() > 0;
     r->resize(n);
-    J->resize(n, 3);
+    if (J != nullptr) J->resize(n, 3);
     const double c = std::cos(x.theta), s = std::sin(x.theta);
     for (Eigen::Index i = 0; i < n; ++i) {
       const RangeMeasurement& m = ms_[i];
@@ -82,11 +81,11 @@ class RangeOnlyCost {
         t.residual = (tunables::kPolishMinDistance - m.range) * inv_sigma;
       }
       (*r)(i) = t.residual;
-      J->row(i) << t.nx, t.ny, t.DThetaRelative();
+      if (J != nullptr) J->row(i) << t.nx, t.ny, t.DThetaRelative();
     }
     if (whiten) {
       *r = whitening_ * *r;
-      *J = whitening_ * *J;
+      if (J != nullptr) *J = whitening_ * *J;
     }
   }
 
