@@ -13,8 +13,10 @@
 //     is kInvalidArgument naming the field and the measurement index.
 //
 // EstimateReport turns an EstimateResult into the Report that ReportJson
-// writes (stage names as Estimate gives them: "sdwls" or "linear", then
-// "sdwls_relinearized" with odometry, then "refine").
+// writes, with the stage names Estimate gives, in order: "outlier_rejection"
+// (when it ran), "sdwls" and/or "heading_grid", or "linear", then
+// "sdwls_relinearized" with odometry, then "refine" (docs/format.md,
+// "Stages").
 //
 // Nothing here throws or aborts.
 #ifndef RANGEPOSE_CLI_ESTIMATE_IO_H_
@@ -33,10 +35,10 @@ Status ToEstimationProblem(const Problem& problem, EstimationProblem* out);
 
 // The stages, covariance, minima, outliers and status of `result` (ok,
 // ambiguous or unobservable; any other status is copied and ReportJson will
-// refuse it). Per stage:
-// "seconds"; SD-WLS stages their stationary points as candidates (lowest
-// cost first); "linear" its pose as the single candidate; "refine" no
-// candidates but "termination" (Ceres' termination type, e.g.
+// refuse it). Per stage: "seconds"; SD-WLS stages their stationary points
+// as candidates (lowest cost first); "linear" its pose as the single
+// candidate; "outlier_rejection" and "heading_grid" no candidates; "refine"
+// no candidates but "termination" (Ceres' termination type, e.g.
 // "CONVERGENCE") and "iterations".
 Report EstimateReport(const EstimateResult& result, int num_measurements);
 

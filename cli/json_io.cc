@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "rangepose/core/format.h"
 #include "rangepose/core/validation.h"
 
 namespace rangepose {
@@ -101,16 +102,6 @@ std::string Quote(const std::string& name) {
   return "\"" + name.substr(0, kMaxQuotedBytes) + "...\"";
 }
 
-// The shortest of %.15g, %.16g, %.17g that reads back as `value`.
-std::string Num(double value) {
-  char buffer[32];
-  for (int precision = 15; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
-    if (std::strtod(buffer, nullptr) == value) break;
-  }
-  return buffer;
-}
-
 std::string Index(const std::string& field, std::size_t i) {
   return field + "[" + std::to_string(i) + "]";
 }
@@ -191,12 +182,12 @@ Status ReadCovariance3(const json& j, const std::string& field,
     const double variance = (*cov)(r, r);
     if (variance > 0.0 &&
         (variance < min_variance || variance > max_variance)) {
-      return Invalid(Index(Index(field, r), r) +
-                     ": a variance must be between " + Num(min_variance) +
-                     " and " + Num(max_variance) + " m^2 or rad^2 (got " +
-                     Num(variance) +
-                     "): check the units; to take the poses as exact, give no "
-                     "odom1_cov or odom2_cov at all");
+      return Invalid(
+          Index(Index(field, r), r) + ": a variance must be between " +
+          FormatNumber(min_variance) + " and " + FormatNumber(max_variance) +
+          " m^2 or rad^2 (got " + FormatNumber(variance) +
+          "): check the units; to take the poses as exact, give no "
+          "odom1_cov or odom2_cov at all");
     }
   }
   const double scale = cov->cwiseAbs().maxCoeff();
@@ -204,9 +195,10 @@ Status ReadCovariance3(const json& j, const std::string& field,
     for (int c = r + 1; c < 3; ++c) {
       if (std::abs((*cov)(r, c) - (*cov)(c, r)) > 1e-9 * scale) {
         return Invalid(field + " is not symmetric: [" + std::to_string(r) +
-                       "][" + std::to_string(c) + "] = " + Num((*cov)(r, c)) +
-                       " but [" + std::to_string(c) + "][" + std::to_string(r) +
-                       "] = " + Num((*cov)(c, r)));
+                       "][" + std::to_string(c) +
+                       "] = " + FormatNumber((*cov)(r, c)) + " but [" +
+                       std::to_string(c) + "][" + std::to_string(r) +
+                       "] = " + FormatNumber((*cov)(c, r)));
       }
     }
   }
@@ -281,10 +273,11 @@ Status ReadPosition(const json& m, const std::string& at, int k,
       const Eigen::Vector2d t = pose->translation();
       const double tol = 1e-9 * std::max(1.0, t.cwiseAbs().maxCoeff());
       if ((t - *position).cwiseAbs().maxCoeff() > tol) {
-        return Invalid(at + "." + pose_name + " = [" + Num(pose->x) + ", " +
-                       Num(pose->y) + ", " + Num(pose->theta) +
-                       "] disagrees with " + pos_name + " = [" + Num(xy[0]) +
-                       ", " + Num(xy[1]) + "]: " + pose_name +
+        return Invalid(at + "." + pose_name + " = [" + FormatNumber(pose->x) +
+                       ", " + FormatNumber(pose->y) + ", " +
+                       FormatNumber(pose->theta) + "] disagrees with " +
+                       pos_name + " = [" + FormatNumber(xy[0]) + ", " +
+                       FormatNumber(xy[1]) + "]: " + pose_name +
                        "'s x, y is the position " + pos_name +
                        "; give one of them or make them equal");
       }

@@ -53,7 +53,7 @@ struct MeasurementOdometry {
   Pose2 pose1;  // robot 1 in frame {1} at this measurement.
   bool has_pose2 = false;
   Pose2 pose2;  // robot 2 in frame {2} at this measurement.
-  // Covariance (x, y, theta; m^2, rad^2) of robot K's increment from the
+  // Covariance (x, y, theta; m^2, m rad, rad^2) of robot K's increment from the
   // previous measurement's pose to this one, in the previous pose's frame.
   bool has_odom1_cov = false;
   Eigen::Matrix3d odom1_cov = Eigen::Matrix3d::Zero();
@@ -83,15 +83,18 @@ struct Candidate {
   bool is_minimum = true;
 };
 
-// One stage of the pipeline ("sdwls", "linear", "sdwls_relinearized",
-// "refine").
+// One stage of the pipeline: "outlier_rejection", "sdwls", "heading_grid",
+// "linear", "sdwls_relinearized" or "refine" (docs/format.md, "Stages").
 struct Stage {
   std::string name;
   Pose2 pose;
   // The stage's own cost: the SD-WLS cost (13) for "sdwls",
   // "sdwls_relinearized" (with R'_eff) and "linear" (13 at its pose); for
-  // "refine" the Ceres cost 1/2 sum of squared whitened residuals of (5)
-  // (ranges, plus odometry increments when given; robustified with --loss).
+  // "outlier_rejection" 1/2 sum of squared whitened residuals of the inliers
+  // at its pose; for "heading_grid" the grid's weighted linear least-squares
+  // cost; for "refine" the Ceres cost 1/2 sum of squared whitened residuals
+  // of (5) (ranges, plus odometry increments when given; robustified with
+  // --loss).
   double cost = 0.0;
   // Whether "candidates" is written (SD-WLS and linear stages).
   bool has_candidates = true;
@@ -111,8 +114,6 @@ Stage SdWlsStage(const SdWlsResult& result);
 // `sdwls_cost` the SD-WLS cost (13) at its pose; one candidate.
 Stage LinearStage(const LinearFiveDistanceResult& result, double sdwls_cost);
 
-// A result to write: an "ok" answer, or an "unobservable" one with what was
-// found before the observability check failed.
 // One local minimum of the refined cost, written under "minima".
 struct Minimum {
   Pose2 pose;
@@ -121,6 +122,9 @@ struct Minimum {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta).
 };
 
+// A result to write: an "ok" answer, an "ambiguous" one (every near-optimal
+// minimum under "minima", best first), or an "unobservable" one with what was
+// found before the observability check failed.
 struct Report {
   Status status;  // Ok, kAmbiguous or kUnobservable.
   int num_measurements = 0;
@@ -148,8 +152,12 @@ Status ResultJson(int num_measurements, const std::vector<Stage>& stages,
 // {"status": StatusCodeName(code), "message": ...}, pretty printed.
 std::string StatusJson(const Status& status);
 
-// Exit status of the CLI: 0 ok, 2 invalid argument, 3 unobservable,
-// 1 solver failure or internal error.
+// Exit status of the CLI (docs/format.md, "Exit codes"):
+//   0  ok;
+//   1  solver failure or internal error (also output that cannot be written);
+//   2  invalid argument: bad input or usage ("error");
+//   3  unobservable: the input does not determine the pose;
+//   4  ambiguous: several poses fit about equally well.
 int ExitCode(const Status& status);
 
 }  // namespace cli

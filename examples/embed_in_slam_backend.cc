@@ -213,11 +213,9 @@ int Run() {
   // OdometryResidual: the measured increment a^-1 b and its covariance.
   int num_odometry_factors = 0;
   for (int r = 0; r < 2; ++r) {
-    const std::vector<rangepose::Pose2>& poses =
-        r == 0 ? odometry.chains[0].poses : odometry.chains[1].poses;
+    const std::vector<rangepose::Pose2>& poses = odometry.chains[r].poses;
     const std::vector<Eigen::Matrix3d>& covariances =
-        r == 0 ? odometry.chains[0].increment_covariances
-               : odometry.chains[1].increment_covariances;
+        odometry.chains[r].increment_covariances;
     const std::vector<double*>& blocks = r == 0 ? robot1_blocks : robot2_blocks;
     for (size_t k = 1; k < n; ++k) {
       // Create returns a new cost function that we own until

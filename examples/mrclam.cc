@@ -12,8 +12,13 @@
 //
 //   build/bin/mrclam
 //   build/bin/mrclam --robot_a=1 --robot_b=2 --start=352 --window=60
-//   build/bin/mrclam --scenarios=../shared/data/real/scenarios/scenarios.json
+//   build/bin/mrclam --scenarios=DATA_DIR/scenarios/scenarios.json
 //                    --table=docs/real_data.md
+//
+// The dataset is not in this repository. DATA_DIR (holding mrclam/ and
+// scenarios/) is --data_dir, else the environment variable
+// RANGEPOSE_DATA_DIR, else ../shared/data/real beside the repository, the
+// default location of a local copy of the dataset.
 //
 // With --scenarios every window of scenarios.json is run twice: with the
 // real odometry (MRCLAM: this reader and noise model; UPF: the scenario

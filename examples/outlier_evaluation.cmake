@@ -1,5 +1,5 @@
-# examples/outlier_evaluation: the outlier rejection stage (issue 5) in the
-# seed paper's simulation setting with NLOS ranges. Included from
+# examples/outlier_evaluation: the outlier rejection stage in the seed
+# paper's simulation setting with NLOS ranges. Included from
 # examples/CMakeLists.txt; paths are taken from this file's directory. The
 # instances come from the generators shared with the tests
 # (rangepose/testing/instances.h, outlier_instances.h, rangepose::testing).

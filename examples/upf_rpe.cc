@@ -1,7 +1,10 @@
 // rangepose example: the relative pose of two TurtleBot4s of y2d2/UPF_RPE
 // (Durodie et al., VUB) from their UWB ranges and VIO odometry, compared with
-// the Vicon truth. Data: ../shared/data/real/upf_rpe/*_10hz.csv (README
-// there, section 2).
+// the Vicon truth. The dataset is not in this repository: the program reads
+// DATA_DIR/upf_rpe/*_10hz.csv (format: examples/common/upf_rpe.h), DATA_DIR
+// being --data_dir, else the environment variable RANGEPOSE_DATA_DIR, else
+// ../shared/data/real beside the repository, the default location of a local
+// copy of the dataset.
 //
 // One window (the default: exp4_los, 30 s from 145 s at 1 Hz, which is the
 // upf_exp4_30s_1hz scenario): every 10th 10 Hz row of the window; at each

@@ -4,16 +4,17 @@
 // globalinit/src/sdwls_solver.cc:
 //   rangepose_generate_template > globalinit/src/sdwls_template.inc
 // tests/tools/template_generator_test.cc regenerates it and checks that it
-// equals the committed file. Deterministic: fixed seeds, own shuffles.
+// equals the committed file. Deterministic: fixed seeds.
 //
-// The system (Trawny & Roumeliotis, ICRA 2010, eq. 13-14; PROBLEM.md and
-// SOLVER_NOTES.md): the SD-WLS cost is F = 1/2 [m;1]^T M [m;1]. In toric
-// coordinates P = x + iy, Pb = x - iy, z = c + is the lifted vector is a linear
-// image of the Laurent monomials n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1], so
-// F = 1/2 n^T H n with H = T^T M T complex symmetric. The stationarity
-// conditions f0 = dF/dP, f1 = dF/dPb, f2 = z dF/dz have 28 solutions, none
-// with z = 0, so we work with Laurent polynomials (any power of z may
-// multiply an equation).
+// The system (Trawny & Roumeliotis, ICRA 2010, eq. 13-14; docs/math.md,
+// "Data matrix", and docs/sdwls_template.md, "Toric coordinates", "Real
+// structure" and "Generator"): the SD-WLS cost is F = 1/2 [m;1]^T M [m;1].
+// In toric coordinates P = x + iy, Pb = x - iy, z = c + is the lifted vector
+// is a linear image of the Laurent monomials
+// n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1], so F = 1/2 n^T H n with
+// H = T^T M T complex symmetric. The stationarity conditions f0 = dF/dP,
+// f1 = dF/dPb, f2 = z dF/dz have 28 solutions, none with z = 0, so we work
+// with Laurent polynomials (any power of z may multiply an equation).
 //
 // Real structure. For real M the map sigma(P^a Pb^b z^c) = P^b Pb^a z^-c with
 // complex conjugation of the coefficients fixes F, swaps f0 and f1 and sends
@@ -28,7 +29,7 @@
 // Search: over GF(2^31 - 1) with a random symmetric H, take every multiple of
 // an equation whose monomials lie in a sigma-symmetric box; drop sigma-orbits
 // of rows greedily while every reducible monomial (c B \ B) can still be
-// eliminated down to B; keep the smallest result.
+// eliminated down to B.
 #include <algorithm>
 #include <array>
 #include <complex>
@@ -44,8 +45,6 @@
 namespace {
 
 constexpr uint64_t kPrime = 2147483647ULL;  // 2^31 - 1
-constexpr int kShuffles =
-    0;  // seeded shuffles after the degree order (none helped)
 
 struct Monomial {
   int p = 0, pb = 0, z = 0;  // exponents of P, Pb, z (z may be negative)
@@ -209,8 +208,8 @@ std::vector<Monomial> QuotientBasis(const std::array<Monomial, 2>& excluded) {
 using Complex = std::complex<double>;
 using RealForm = std::map<int, double>;  // M upper-triangle index -> factor
 
-// [m;1] = T n (SOLVER_NOTES.md): q1 + i q2 = P/z, q1 - i q2 = Pb z, x + iy = P,
-// c + is = z.
+// [m;1] = T n (docs/sdwls_template.md, "Toric coordinates"):
+// q1 + i q2 = P/z, q1 - i q2 = Pb z, x + iy = P, c + is = z.
 Complex ToricT(int row, int col) {
   const Complex half(0.5, 0.0), ihalf(0.0, 0.5);
   if (row == 0 && col == 0) return 1.0;
@@ -568,7 +567,7 @@ std::vector<RealRow> GreedyRemoval(const RealTemplate& tmpl,
 
 // Finds the template for a basis; writes it to stdout when `emit`. Returns
 // the number of rows, or -1.
-int Generate(const std::array<Monomial, 2>& excluded, int shuffles, bool emit) {
+int Generate(const std::array<Monomial, 2>& excluded, bool emit) {
   std::array<SymbolicPolynomial, 3> equations;
   for (int k = 0; k < 3; ++k) equations[k] = BuildEquation(k);
   if (!CheckSigmaSymmetry(equations)) {
@@ -636,28 +635,15 @@ int Generate(const std::array<Monomial, 2>& excluded, int shuffles, bool emit) {
     return -1;
   }
 
-  // Greedy removal, largest multipliers first, then seeded shuffles (own
-  // Fisher-Yates); keep the smallest.
+  // Greedy removal, largest multipliers first.
   std::vector<RealRow> order = candidates;
   std::stable_sort(order.begin(), order.end(),
                    [](const RealRow& a, const RealRow& b) {
                      return a.weight() > b.weight();
                    });
-  std::vector<RealRow> best;
-  std::mt19937_64 shuffle_rng(1);
-  for (int trial = 0; trial <= shuffles; ++trial) {
-    if (trial > 0) {
-      for (size_t i = order.size() - 1; i > 0; --i) {
-        std::swap(order[i], order[shuffle_rng() % (i + 1)]);
-      }
-    }
-    std::vector<RealRow> reduced = GreedyRemoval(tmpl, order);
-    if (emit)
-      std::fprintf(stderr, "order %d: %zu rows\n", trial, reduced.size());
-    if (best.empty() || reduced.size() < best.size()) best = reduced;
-  }
-  std::sort(best.begin(), best.end());
-  const std::vector<RealRow>& rows = best;
+  std::vector<RealRow> rows = GreedyRemoval(tmpl, order);
+  if (emit) std::fprintf(stderr, "greedy removal: %zu rows\n", rows.size());
+  std::sort(rows.begin(), rows.end());
 
   // Excess columns that are not pivots are combinations of the pivot ones;
   // they are dropped. Check the pivots on a second random instance.
@@ -842,7 +828,7 @@ int main(int argc, char** argv) {
     }
     for (size_t i = 0; i < level1.size(); ++i) {
       for (size_t j = i + 1; j < level1.size(); ++j) {
-        const int rows = Generate({level1[i], level1[j]}, 0, false);
+        const int rows = Generate({level1[i], level1[j]}, false);
         std::fprintf(stderr, "without %s, %s: %d rows\n",
                      MonomialName(level1[i]).c_str(),
                      MonomialName(level1[j]).c_str(), rows);
@@ -850,5 +836,5 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  return Generate(kLevel1Excluded, kShuffles, true) > 0 ? 0 : 1;
+  return Generate(kLevel1Excluded, true) > 0 ? 0 : 1;
 }

@@ -181,7 +181,7 @@ struct Window {
 Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
                    Window* window);
 
-// --- scenarios/ (../shared/data/real/scenarios). ---
+// --- scenarios/ (DATA_DIR/scenarios, see examples/mrclam.cc). ---
 struct ScenarioInfo {
   std::string id;
   std::string dataset;           // "MRCLAM_Dataset6", ... or "exp4_los", ...

@@ -1,8 +1,9 @@
 // rangepose::upf_rpe: a reader for the two-TurtleBot UWB + VIO recordings of
 // y2d2/UPF_RPE (Durodie et al., VUB; GPL-3.0 repository) as resampled to
-// 10 Hz CSV files in ../shared/data/real/upf_rpe (see the README there), and
-// the two-robot relative-pose windows built from them. Shared by
-// examples/upf_rpe.cc and its test (CMake target rangepose_upf_rpe).
+// 10 Hz CSV files (DATA_DIR/upf_rpe, see examples/upf_rpe.cc; the data are
+// not in this repository), and the two-robot relative-pose windows built from
+// them. Shared by examples/upf_rpe.cc and its test (CMake target
+// rangepose_upf_rpe).
 //
 // File format: one header row of column names, then one row per 10 Hz sample,
 // comma separated. Columns are found by name (their order does not matter,

@@ -24,8 +24,9 @@ using Matrix8d = Eigen::Matrix<double, 8, 8>;
 using Matrix8c = Eigen::Matrix<Complex, 8, 8>;
 using ActionMatrix = Eigen::Matrix<double, tmpl::kNumBasis, tmpl::kNumBasis>;
 
-// [m;1] = T n with n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1] (SOLVER_NOTES.md):
-// q1 + i q2 = P / z, q1 - i q2 = Pb z, x + iy = P, c + is = z.
+// [m;1] = T n with n = [P Pb, P/z, Pb z, P, Pb, z, 1/z, 1]
+// (docs/sdwls_template.md, "Toric coordinates"): q1 + i q2 = P / z,
+// q1 - i q2 = Pb z, x + iy = P, c + is = z.
 Matrix8c ToricChangeOfVariables() {
   const Complex half(0.5, 0.0), ihalf(0.0, 0.5);
   Matrix8c T = Matrix8c::Zero();

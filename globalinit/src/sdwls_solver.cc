@@ -374,7 +374,7 @@ Normalization ComputeNormalization(
 }
 
 // R' (eq. 22) plus, for the second pass, G_u P_u G_u^T + G_v P_v G_v^T
-// linearised at `at` (PROBLEM.md, "Odometry uncertainty"), in the caller's
+// linearised at `at` (docs/odometry.md, "Second pass"), in the caller's
 // units.
 Eigen::MatrixXd SecondPassSquaredCovariance(
     const std::vector<RangeMeasurement>& measurements,

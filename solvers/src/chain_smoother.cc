@@ -57,11 +57,8 @@ void SmoothOdometryChains(const EstimationProblem& problem,
       Matrix6d W = Matrix6d::Zero();
       Vector6d next;
       for (int r = 0; r < 2; ++r) {
-        const std::vector<Pose2>& poses =
-            r == 0 ? odo.chains[0].poses : odo.chains[1].poses;
-        const Eigen::Matrix3d& Q =
-            r == 0 ? odo.chains[0].increment_covariances[k - 1]
-                   : odo.chains[1].increment_covariances[k - 1];
+        const std::vector<Pose2>& poses = odo.chains[r].poses;
+        const Eigen::Matrix3d& Q = odo.chains[r].increment_covariances[k - 1];
         const Pose2 prev = PoseOf(x, r);
         const Pose2 cur = prev.Compose(Between(poses[k - 1], poses[k]));
         next.segment<3>(3 * r) << cur.x, cur.y, cur.theta;
@@ -157,11 +154,9 @@ class ChainObjective {
       if (!ranges_.back()) return false;
     }
     for (int r = 0; r < 2; ++r) {
-      const std::vector<Pose2>& poses =
-          r == 0 ? odo.chains[0].poses : odo.chains[1].poses;
+      const std::vector<Pose2>& poses = odo.chains[r].poses;
       const std::vector<Eigen::Matrix3d>& covariances =
-          r == 0 ? odo.chains[0].increment_covariances
-                 : odo.chains[1].increment_covariances;
+          odo.chains[r].increment_covariances;
       for (int k = 1; k < n; ++k) {
         odometry_[r].emplace_back(OdometryResidual::Create(
             Between(poses[k - 1], poses[k]), covariances[k - 1]));

@@ -1,5 +1,5 @@
-// Issue 5, part 3, "Bad input": a table-driven test of what rangepose does
-// with bad, extreme and adversarial input. Every case goes through the JSON
+// Bad input: a table-driven test of what rangepose does with bad, extreme
+// and adversarial input. Every case goes through the JSON
 // reader (ParseProblemJson) and, when the reader accepts it, through the
 // whole pipeline the CLI runs by default (ToEstimationProblem, Estimate with
 // the CLI's default options, EstimateReport, ReportJson); a few go through

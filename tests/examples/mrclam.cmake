@@ -1,7 +1,9 @@
 # Tests of the MRCLAM reader (examples/common/mrclam.{h,cc}) and of
-# examples/mrclam. Included from tests/examples/CMakeLists.txt. The data-based
-# tests skip (GTEST_SKIP) when ../shared/data/real is absent; set
-# RANGEPOSE_DATA_DIR to point elsewhere.
+# examples/mrclam. Included from tests/examples/CMakeLists.txt. The dataset is
+# not in this repository: the data-based tests skip (GTEST_SKIP) when
+# DATA_DIR/scenarios is absent. DATA_DIR is the environment variable
+# RANGEPOSE_DATA_DIR, else ../shared/data/real beside the repository, the
+# default location of a local copy of the dataset.
 get_filename_component(_rangepose_mrclam_data
   ${CMAKE_CURRENT_LIST_DIR}/../../../shared/data/real ABSOLUTE)
 find_package(ZLIB REQUIRED)  # the test reads the gzip files itself

@@ -1,8 +1,10 @@
 // Tests of the MRCLAM reader (examples/common/mrclam.{h,cc}): malformed files
-// give errors naming file and line, and on the real data (skipped when
-// ../shared/data/real is absent) the reader reproduces the scenario files'
-// ground-truth ranges, computed here independently from the ground-truth
-// files.
+// give errors naming file and line, and on the real data the reader
+// reproduces the scenario files' ground-truth ranges, computed here
+// independently from the ground-truth files. The data are not in this
+// repository: those tests skip unless the data directory (the environment
+// variable RANGEPOSE_DATA_DIR, else ../shared/data/real beside the
+// repository, the default location of a local copy) holds them.
 #include "mrclam.h"
 
 #include <gtest/gtest.h>

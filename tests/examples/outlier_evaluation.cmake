@@ -1,5 +1,5 @@
-# Tests of examples/outlier_evaluation (issue 5, outliers). Included from
-# tests/examples/CMakeLists.txt.
+# Tests of examples/outlier_evaluation (the outlier rejection stage).
+# Included from tests/examples/CMakeLists.txt.
 if(TARGET outlier_evaluation)
   # CI mode: 100 trials at 20 % and 40 % NLOS ranges; --check fails unless
   # the estimate is within 3 sigma of the outlier-free one in >= 99 % (20 %)

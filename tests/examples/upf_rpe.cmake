@@ -1,7 +1,9 @@
 # Tests of the UPF_RPE reader (examples/common/upf_rpe.{h,cc}) and of
-# examples/upf_rpe. Included from tests/examples/CMakeLists.txt. The
-# data-based tests skip (GTEST_SKIP) when ../shared/data/real/upf_rpe is
-# absent; set RANGEPOSE_DATA_DIR to point elsewhere.
+# examples/upf_rpe. Included from tests/examples/CMakeLists.txt. The dataset
+# is not in this repository: the data-based tests skip (GTEST_SKIP) when
+# DATA_DIR/upf_rpe is absent. DATA_DIR is the environment variable
+# RANGEPOSE_DATA_DIR, else ../shared/data/real beside the repository, the
+# default location of a local copy of the dataset.
 get_filename_component(_rangepose_upf_rpe_data
   ${CMAKE_CURRENT_LIST_DIR}/../../../shared/data/real ABSOLUTE)
 if(TARGET rangepose_upf_rpe)

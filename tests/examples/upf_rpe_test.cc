@@ -1,8 +1,10 @@
 // Tests of the UPF_RPE reader (examples/common/upf_rpe.{h,cc}): columns are
 // found by name, malformed files give errors naming file, line and column,
-// and on the real data (skipped when ../shared/data/real/upf_rpe is absent)
-// the reader reproduces a Vicon-derived range computed here independently
-// and the scenario file's truth.
+// and on the real data the reader reproduces a Vicon-derived range computed
+// here independently and the scenario file's truth. The data are not in this
+// repository: those tests skip unless the data directory (the environment
+// variable RANGEPOSE_DATA_DIR, else ../shared/data/real beside the
+// repository, the default location of a local copy) holds upf_rpe/.
 #include "upf_rpe.h"
 
 #include <gtest/gtest.h>

@@ -6,7 +6,9 @@
 // examples/outlier_evaluation.cc): every corrupted range is found in 100 %
 // (20 %) and 99.9 % (40 %) of the trials, and 0.13-0.23 % of the clean
 // ranges are rejected (the test's nominal 1 - 0.999 = 0.1 %, plus the fit's
-// noise).
+// noise); inlier_probability = 0.9999 rejects 0.04 % and finds as many
+// corrupted ranges. The adaptive stopping rule ends after about 14 triples
+// at 20 % outliers, 43 at 40 % and 183 at 60 %.
 #include "rangepose/globalinit/outlier_rejection.h"
 
 #include <gtest/gtest.h>

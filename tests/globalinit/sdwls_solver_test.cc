@@ -373,8 +373,8 @@ TEST(StationarityTest, EveryPointSatisfiesEq14) {
 }
 
 // A generic symmetric PSD M (not from any measurements) also has 28 complex
-// stationary points (SOLVER_NOTES.md); the real ones satisfy the gradient
-// condition and the Morse count.
+// stationary points (docs/sdwls_template.md, "Toric coordinates"); the real
+// ones satisfy the gradient condition and the Morse count.
 TEST(SdWlsStationaryPointsTest, GenericDataMatrix) {
   std::mt19937_64 rng(99);
   std::normal_distribution<double> normal(0.0, 1.0);
@@ -541,7 +541,8 @@ TEST(InvarianceTest, RigidMotionsAndScaling) {
 // Degenerate but valid input: no abort, and a clean status or a valid answer.
 
 TEST(DegenerateTest, RigidFormationDoesNotAbort) {
-  // u_i = R0 v_i + t0 for all i: the root count drops to 20 (SOLVER_NOTES).
+  // u_i = R0 v_i + t0 for all i: the root count drops to 20
+  // (docs/sdwls_template.md, "Failures").
   for (int seed = 0; seed < 20; ++seed) {
     InstanceOptions opt;
     opt.num_measurements = 6;

@@ -1,7 +1,7 @@
-// Ambiguity and degeneracy reporting of rangepose::Estimate (issue 5): every
-// listed minimum is checked against an independent evaluation of the cost
-// (5), its own covariance against a finite-difference (J^T J)^-1, and
-// degenerate motion against the unobservable status.
+// Ambiguity and degeneracy reporting of rangepose::Estimate: every listed
+// minimum is checked against an independent evaluation of the cost (5), its
+// own covariance against a finite-difference (J^T J)^-1, and degenerate
+// motion against the unobservable status.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>

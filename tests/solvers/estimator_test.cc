@@ -603,13 +603,13 @@ TEST(EstimatorTest, CovarianceIsConsistentInThePapersSetting) {
       kTrials, failures, ambiguous, ambiguous_covered, median(all),
       100.0 * fraction(all, inside), ok.size(), median(ok),
       100.0 * fraction(ok, inside), 100.0 * fraction(ok, wild));
-  // Issue 3: the answer's covariance over every trial.
+  // The answer's covariance is consistent over every trial.
   EXPECT_LE(failures, kTrials / 200);
   EXPECT_GE(all.size(), 500u);
   EXPECT_GE(median(all), 1.9);
   EXPECT_LE(median(all), 2.9);
   EXPECT_GE(fraction(all, inside), 0.88);
-  // Issue 5: with ambiguity reported, the ok answers are consistent and
+  // With ambiguity reported, the ok answers are consistent and
   // almost never wildly wrong; ambiguity is flagged in a few per cent.
   EXPECT_GE(fraction(ok, inside), 0.92);
   EXPECT_LT(fraction(ok, wild), 0.005);

@@ -48,7 +48,7 @@ double Nees(const EstimateResult& r, const Pose2& truth) {
   return e.dot(r.covariance.ldlt().solve(e));
 }
 
-// Ok, or ambiguous with the answer first among the minima (issue 3's
+// Ok, or ambiguous with the answer first among the minima (the consistency
 // figures are over every answer).
 bool HasPose(const EstimateResult& r) {
   return r.status.ok() || r.status.code() == StatusCode::kAmbiguous;

@@ -173,6 +173,49 @@ TEST(Initialization, GivenPoseReportsItsSdWlsCost) {
   EXPECT_GT(far[0].cost, stages[0].cost);
 }
 
+// --- second pass ---
+
+TEST(SecondPass, RelinearisedSdWlsKeepsTheNoiseFreeTruth) {
+  // Two chains with exact ranges; the odometry uncertainty only reweights.
+  const Pose2 truth{1.2, -0.7, 0.4};
+  EstimationProblem problem;
+  problem.has_odometry = true;
+  for (int k = 0; k < 12; ++k) {
+    const Pose2 a{0.8 * k, std::sin(0.7 * k), 0.15 * k};
+    const Pose2 b{2.0 * std::cos(0.5 * k), 0.6 * k, -0.1 * k};
+    if (k == 0) {
+      problem.odometry.chains[0].poses.push_back(Pose2{});
+      problem.odometry.chains[1].poses.push_back(Pose2{});
+    } else {
+      problem.odometry.chains[0].poses.push_back(a);
+      problem.odometry.chains[1].poses.push_back(b);
+      for (auto& chain : problem.odometry.chains) {
+        chain.increment_covariances.push_back(
+            Eigen::Vector3d(1e-4, 1e-4, 1e-5).asDiagonal());
+      }
+    }
+    RangeMeasurement m;
+    m.u = problem.odometry.chains[0].poses.back().translation();
+    m.v = problem.odometry.chains[1].poses.back().translation();
+    m.range = (truth.Transform(m.v) - m.u).norm();
+    m.sigma = 0.01;
+    problem.measurements.push_back(m);
+  }
+  ASSERT_TRUE(internal::ValidateInput(problem, EstimatorOptions()).ok());
+  std::vector<EstimateStage> stages;
+  ASSERT_TRUE(
+      internal::InitializePose(problem, EstimatorOptions(), &stages).ok());
+  EstimateStage relinearized;
+  ASSERT_TRUE(internal::SecondPass(problem, EstimatorOptions(),
+                                   stages.back().pose, &relinearized));
+  EXPECT_EQ(relinearized.name, "sdwls_relinearized");
+  EXPECT_FALSE(relinearized.candidates.empty());
+  // (21) subtracts R_ii from z^2, so exact ranges are biased by sigma^2 /
+  // (2 d): micrometres here.
+  EXPECT_LT(testing::PositionError(relinearized.pose, truth), 1e-3);
+  EXPECT_LT(testing::HeadingError(relinearized.pose, truth), 1e-3);
+}
+
 // --- start selection ---
 
 TEST(StartSelection, PolishReachesTheBruteForceMinimum) {

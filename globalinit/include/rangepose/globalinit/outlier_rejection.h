@@ -53,7 +53,8 @@ namespace rangepose {
 // How the pose is re-estimated from the inliers before re-classifying.
 enum class OutlierRefit {
   // The global minimum of the SD-WLS cost (13) on the inliers (no starting
-  // point needed; about 0.2 ms per refit, whatever N).
+  // point needed; beyond building the 8 x 8 data matrix, O(N), its cost does
+  // not depend on N).
   kSdWls,
   // Gauss-Newton on the maximum-likelihood cost (5) over the inliers from
   // the current pose (at most 10 steps of O(N); the hypothesis fits three
@@ -73,19 +74,15 @@ struct OutlierRejectionOptions {
   int min_measurements = 8;
   // Probability that a clean range passes the test: |r_i| <=
   // sqrt(chi2_1^-1(p)) sigmas. Default 0.999 (3.29 sigma): nominally 0.1 %
-  // of clean ranges are rejected (measured 0.13-0.23 % at N = 20, 0-40 %
-  // outliers: the fitted pose adds to the residuals); an NLOS error of 10
-  // sigma is caught unless the geometry hides it (0.9999 rejects 0.04 %
-  // and finds as many; see examples/outlier_evaluation.cc). In (0, 1).
+  // of clean ranges are rejected (somewhat more in practice, since the
+  // fitted pose adds to the residuals). In (0, 1).
   double inlier_probability = 0.999;
   // Adaptive stopping: stop once the probability of having drawn at least
   // one all-inlier triple, given the best hypothesis's inlier fraction, is
   // at least this. Default 0.9999. In (0, 1).
   double confidence = 0.9999;
   // Triples drawn at least / at most (degenerate ones included). Defaults 0
-  // and 1000 (with N = 20 the adaptive rule stops after 14 triples at 20 %
-  // outliers, 43 at 40 %, 183 at 60 %). min_iterations >= 0, max_iterations >=
-  // max(1, min_iterations).
+  // and 1000. min_iterations >= 0, max_iterations >= max(1, min_iterations).
   int min_iterations = 0;
   int max_iterations = 1000;
   // Seed of the triple sampler (SplitMix64). Default 1.
@@ -97,9 +94,8 @@ struct OutlierRejectionOptions {
   std::vector<double> effective_sigmas;
   // When scoring hypotheses, a range shorter than predicted (r_i < 0) is not
   // truncated: its full r_i^2 counts, since NLOS only lengthens ranges.
-  // Default false (symmetric MSAC): see the evaluation in
-  // examples/outlier_evaluation.cc; it relies on the NLOS model holding for
-  // every outlier.
+  // Default false (symmetric MSAC): it relies on the NLOS model holding for
+  // every outlier (examples/outlier_evaluation.cc compares the two).
   bool nlos_aware_scoring = false;
   // Fewest inliers accepted, also as a fraction of N (the larger of the two
   // counts). Defaults 5 (two ranges beyond any triple confirm it) and 0.5 (a

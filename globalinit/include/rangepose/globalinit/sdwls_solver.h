@@ -34,14 +34,14 @@ struct SdWlsOptions {
   // answer back. Default true; turn off only to test the raw solver.
   bool normalize = true;
   // Maximum Newton steps on (13) to polish each root, first on the lifted
-  // form, then on the residuals (most roots need 2-3). Default 20.
+  // form, then on the residuals. Default 20.
   int max_polish_iterations = 20;
   // Eigenvalues of the action matrix with |imaginary part| below this, and
   // roots with |c^2 + s^2 - 1| below it, are projected to the reals and
   // polished (a simple real root stays exactly real in real arithmetic; this
-  // catches nearly multiple roots split by rounding). Noise-free data make
-  // the truth a multiple eigenvalue whose computed copies scatter up to about
-  // 0.03 off the real axis (compiler-dependent). A polished root must still
+  // catches nearly multiple roots split by rounding: noise-free data make
+  // the truth a multiple eigenvalue whose computed copies scatter off the
+  // real axis; docs/sdwls_template.md, "Roots"). A polished root must still
   // pass `stationary_tolerance`, so a looser filter costs only polishing
   // time. Default 5e-2.
   double real_root_tolerance = 5e-2;

@@ -1,6 +1,6 @@
 // rangepose: the minimal problem, three ranges (Trawny & Roumeliotis, ICRA
 // 2010, after eq. 2: with N = 3 the noise-free system (2a-b) has a discrete
-// set of 6 possibly complex solutions; PROBLEM.md, "Frames and unknowns").
+// set of 6 possibly complex solutions; docs/math.md, "Minimal problem").
 //
 // SolveThreeRanges returns every real pose (p, theta) of frame {2} in frame
 // {1} that satisfies the three range equations (eq. 1, 3) exactly,
@@ -10,12 +10,10 @@
 // degree-6 polynomial in e^{i theta}. Its real roots are found as those of a
 // degree-6 polynomial in t = tan((theta - theta_0) / 2), with theta_0 + pi
 // placed where |f| is largest, so no heading (theta = pi included) is
-// singular. At most kMaxThreeRangeSolutions = 6 real poses (measured on
-// random triples: 2, 4 or 6, with 6 in about 5 %). Each root is polished by
-// Newton steps on the three equations and kept only if they hold to a
-// relative 1e-9. The sigmas are not used (the equations are exact). About
-// 4 us per call (BM_ThreeRangeSolver). The derivation is in
-// src/three_range_solver.cc.
+// singular. At most kMaxThreeRangeSolutions = 6 real poses. Each root is
+// polished by Newton steps on the three equations and kept only if they hold
+// to a relative 1e-9. The sigmas are not used (the equations are exact). The
+// derivation is in src/three_range_solver.cc.
 // This is the hypothesis generator of the outlier rejection stage
 // (outlier_rejection.h; the paper's Sec. V, footnote 2: RANSAC with the
 // solutions of the minimal problem).

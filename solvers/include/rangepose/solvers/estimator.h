@@ -1,35 +1,24 @@
 // rangepose: the estimation pipeline (one call).
 //
-// Estimate() runs (Trawny & Roumeliotis, ICRA 2010):
-//   (a) input validation;
-//   (b) pass 1: the globally optimal SD-WLS pose (Sec. IV) with range noise
-//       only (or the linear method, a given pose, or the caller's own
-//       initializer); when SD-WLS fails numerically on nearly degenerate
-//       motion, stage "heading_grid" (12 headings, translation by linear
-//       least squares on the squared distances) seeds the refinement
-//       instead, and the refined information matrix decides;
-//   (c) with odometry: each robot's increment covariances are propagated
-//       along its pose chain, the squared-distance residuals are relinearised
-//       at pass 1's answer and SD-WLS is solved again with R'_eff (Sec. VI);
-//   (d) Ceres refinement of the maximum-likelihood cost (5): the relative
-//       pose block, plus one pose block per robot per measurement tied by
-//       odometry residuals when odometry is given (first poses held
-//       constant); otherwise the positions are constants. It starts from
-//       every local minimum of the SD-WLS stages (up to 12) and keeps the
-//       lowest cost; without odometry the best 4 heading-grid poses are
-//       ranked with them (up to N = 20, or when SD-WLS fits badly), in case
-//       near-degenerate data made the polynomial solver miss the global
-//       minimum; with odometry the starts are compared on the first 64
-//       measurements, and the whole problem is then solved from the best,
-//       with the pose blocks initialised by a Kalman smoother (dead
-//       reckoning drifts too far over long chains);
-//   (e) the 3 x 3 marginal covariance of (x, y, theta) from ceres::Covariance.
-// A rank-deficient information matrix gives StatusCode::kUnobservable with the
-// lost direction named, never a confident number; so does a covariance too
-// wide to mean anything (max_standard_deviation) and motion in rigid
-// formation. When another local minimum of (5) cannot be rejected by a
-// likelihood-ratio test, the status is kAmbiguous and `minima` lists every
-// such minimum with its own covariance, best first.
+// Estimate() returns the pose of frame {2} in frame {1} (metres, radians)
+// from robot-to-robot ranges, with each robot's odometry when given (Trawny &
+// Roumeliotis, ICRA 2010). In order: input and degeneracy checks; outlier
+// rejection (RANSAC over minimal solutions); pass 1, the global minimum of
+// the SD-WLS cost (13) (or the heading grid when SD-WLS fails numerically,
+// the linear method, a given pose or the caller's initializer); with
+// odometry, pass 2, SD-WLS relinearised with the odometry uncertainty
+// (Sec. VI); Ceres refinement of the maximum-likelihood cost (5) from every
+// local minimum found; the marginal covariance of (x, y, theta), the
+// observability and the ambiguity checks. docs/pipeline.md says what runs
+// when and which status each check returns; docs/architecture.md where each
+// stage is implemented.
+//
+// Statuses: ok; kInvalidArgument (bad input or options); kUnobservable (the
+// data do not determine the pose: the message names why, e.g. the lost
+// direction; never a confident number); kAmbiguous (another local minimum of
+// (5) cannot be rejected by a likelihood-ratio test: `minima` lists every
+// such minimum with its own covariance, best first); kSolverFailure;
+// kInternal.
 //
 // Usage:
 //   rangepose::EstimationProblem problem;
@@ -98,9 +87,8 @@ struct EstimatorOptions {
   // keeps all its ranges under the Huber loss). Runs only with independent
   // ranges (sigmas or a diagonal range_covariance); otherwise it is skipped.
   // The default differs from OutlierRejectionOptions' own in one field:
-  // refit = kGaussNewton (SD-WLS runs on the inliers right after, so its
-  // refit would be spent twice; same classification at a third of the
-  // time).
+  // refit = kGaussNewton (SD-WLS runs on the inliers right after, so an
+  // SD-WLS refit would duplicate that work).
   OutlierRejectionOptions outlier_rejection = DefaultOutlierRejection();
   // Pass 1. Default kSdWls (the global optimum of (13)).
   InitializerType initializer = InitializerType::kSdWls;
@@ -123,12 +111,10 @@ struct EstimatorOptions {
   // heading in radians), or, beyond the first 64 measurements with
   // independent ranges, by less than 0.3% of its standard deviation (under
   // the marginal information of the O(N) chain solve that precedes Ceres),
-  // even if far odometry pose blocks still creep. The final cost can then
-  // exceed the optimum's by a few units on long runs (the far chains), while
-  // the relative pose is within 0.1 standard deviation of a fully iterated
-  // solve's (tests/solvers/odometry_estimator_test.cc). 0 turns both rules
-  // off and leaves convergence to solver_options alone. Default 1e-5 (20 um
-  // per step at 2 m ranges).
+  // even if far odometry pose blocks still creep, so on long runs the final
+  // cost can exceed the optimum's by a few units (the far chains) while the
+  // relative pose has settled. 0 turns both rules off and leaves convergence
+  // to solver_options alone. Default 1e-5 (20 um per step at 2 m ranges).
   double relative_pose_tolerance = 1e-5;
   // Marginal covariance of the relative pose. Default true.
   bool compute_covariance = true;
@@ -167,14 +153,31 @@ struct EstimatorOptions {
   bool IsValid(std::string* error) const;
 };
 
+// One step of the pipeline, in EstimateResult::stages in the order run
+// (docs/pipeline.md; the CLI's JSON: docs/format.md, "Stages").
 struct EstimateStage {
-  std::string name;  // "outlier_rejection" (when it ran), "sdwls" (or
-                     // "heading_grid"), "linear", "given", "custom",
-                     // "sdwls_relinearized", "refine"
+  // "outlier_rejection" (when it ran); pass 1: "sdwls", "heading_grid"
+  // (instead of "sdwls" when SD-WLS fails numerically, after it when SD-WLS
+  // finds no local minimum), "linear", "given" or "custom";
+  // "sdwls_relinearized" (pass 2, with odometry); "refine".
+  std::string name;
   Pose2 pose;
-  double cost = 0.0;  // the stage's own cost: (13) for SD-WLS, (5) for refine
-  std::vector<SdWlsStationaryPoint> candidates;  // SD-WLS stages only
-  double seconds = 0.0;
+  // The stage's own cost:
+  //   "outlier_rejection": 1/2 sum of the squared whitened residuals of the
+  //     inliers at the stage's pose (with odometry: the first window's pose,
+  //     residuals against the effective sigmas);
+  //   "sdwls", "linear", "given", "custom": the SD-WLS cost (13) at the pose;
+  //   "heading_grid": the grid's weighted linear least-squares cost at the
+  //     best heading;
+  //   "sdwls_relinearized": (13) with R'_eff;
+  //   "refine": Ceres' final cost of (5), with the odometry residuals when
+  //     odometry is given, robustified when a loss is in use.
+  double cost = 0.0;
+  // "sdwls", "sdwls_relinearized": every real stationary point of (13),
+  // lowest cost first; "heading_grid": each heading's fit (cost as above),
+  // lowest first. Empty for the other stages.
+  std::vector<SdWlsStationaryPoint> candidates;
+  double seconds = 0.0;  // wall-clock time of the stage.
 };
 
 // One local minimum of the refined cost (5).

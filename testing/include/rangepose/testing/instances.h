@@ -92,8 +92,8 @@ inline double Uniform(std::mt19937_64& rng, double lo, double hi) {
 // C++ leaves the order in which a call's arguments are evaluated unspecified
 // (GCC goes right to left, Clang left to right), so random vectors are never
 // built from several draws inside one call. These draw the last coordinate
-// first: the order GCC has always used, so the instances the tests were
-// calibrated on stay the same, and Clang now builds the same ones.
+// first (GCC's order), so that every compiler builds the instances the tests
+// were calibrated on.
 template <class Distribution, class Engine>
 Eigen::Vector2d DrawVector2(Distribution& distribution, Engine& rng) {
   const double y = distribution(rng);
