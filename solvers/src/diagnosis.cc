@@ -12,21 +12,14 @@ namespace rangepose {
 namespace internal {
 
 double AmbiguityThreshold(const EstimatorOptions& options) {
-  const double p = options.ambiguity_probability;
-  if (!(p > 0.0)) return 0.0;
-  // The quantile costs microseconds; a run asks for one probability.
-  thread_local double cached_probability = -1.0;
-  thread_local double cached_quantile = 0.0;
-  if (p != cached_probability) {
-    cached_quantile = ChiSquareQuantile(p, 3);
-    cached_probability = p;
-  }
-  return cached_quantile;
+  return options.ambiguity_probability > 0.0
+             ? ChiSquareQuantile(options.ambiguity_probability, 3)
+             : 0.0;
 }
 
 void Diagnose(const EstimationProblem& problem, const EstimatorOptions& options,
               const std::vector<RefinementSolution>& solutions,
-              EstimateResult* result) {
+              double ambiguity_threshold, EstimateResult* result) {
   const RefinementSolution& best = solutions.front();
   const Pose2 best_pose = best.blocks->RelativePose();
   const Uncertainty u = ComputeUncertainty(problem, options, best);
@@ -73,7 +66,7 @@ void Diagnose(const EstimationProblem& problem, const EstimatorOptions& options,
         " local minima explain the ranges about equally well (2 dJ = " +
         FormatNumber(2.0 * (result->minima[1].cost - result->minima[0].cost),
                      3) +
-        " to the next, below " + FormatNumber(AmbiguityThreshold(options), 3) +
+        " to the next, below " + FormatNumber(ambiguity_threshold, 3) +
         ", the chi-square quantile at ambiguity_probability " +
         FormatNumber(options.ambiguity_probability, 3) +
         "); see the minima, best first, each with its covariance; more "

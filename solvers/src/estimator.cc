@@ -37,9 +37,9 @@ void RefineAndDiagnose(const EstimationProblem& problem,
                        const internal::Readmission* readmission,
                        EstimateResult* result) {
   const internal::Stopwatch clock;
-  internal::RefinementOutcome refined =
-      internal::Refine(problem, options, result->stages, readmission,
-                       internal::AmbiguityThreshold(options));
+  const double ambiguity_threshold = internal::AmbiguityThreshold(options);
+  internal::RefinementOutcome refined = internal::Refine(
+      problem, options, result->stages, readmission, ambiguity_threshold);
   if (readmission != nullptr) result->outliers = refined.outliers;
   result->iterations = refined.iterations;
   if (!refined.status.ok()) {
@@ -52,7 +52,7 @@ void RefineAndDiagnose(const EstimationProblem& problem,
   result->pose = best.blocks->RelativePose();
   result->cost = best.summary.final_cost;  // 1/2 sum of squared whitened r
   internal::Diagnose(refined.Problem(problem), options, refined.solutions,
-                     result);
+                     ambiguity_threshold, result);
   EstimateStage stage;
   stage.name = "refine";
   stage.pose = result->pose;

@@ -69,17 +69,9 @@ class RangeOnlyCost {
     for (Eigen::Index i = 0; i < n; ++i) {
       const RangeMeasurement& m = ms_[i];
       const double inv_sigma = whiten ? 1.0 : 1.0 / m.sigma;
-      RangeResidualTerms t =
+      const RangeResidualTerms t =
           EvaluateRangeResidual(x.x, x.y, c, s, m.u.x(), m.u.y(), m.v.x(),
                                 m.v.y(), m.range, inv_sigma);
-      if (t.distance < tunables::kPolishMinDistance) {
-        // Not differentiable at |w| = 0: the direction of the last
-        // representable distance.
-        const double wx = x.x + t.cvx - m.u.x(), wy = x.y + t.cvy - m.u.y();
-        t.nx = wx * inv_sigma / tunables::kPolishMinDistance;
-        t.ny = wy * inv_sigma / tunables::kPolishMinDistance;
-        t.residual = (tunables::kPolishMinDistance - m.range) * inv_sigma;
-      }
       (*r)(i) = t.residual;
       if (J != nullptr) J->row(i) << t.nx, t.ny, t.DThetaRelative();
     }

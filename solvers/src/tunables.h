@@ -43,10 +43,8 @@ constexpr double kGridFitProbability = 0.999;
 // Without the ambiguity test, polished starts within this relative cost
 // of the best are still refined (ties).
 constexpr double kPolishTieRelativeCost = 1e-6;
-// The polish (Gauss-Newton on (5) with fixed positions): iterations, and
-// the shortest distance |w| whose gradient it trusts (m).
+// Gauss-Newton iterations of the polish on (5) with fixed positions.
 constexpr int kPolishIterations = 30;
-constexpr double kPolishMinDistance = 1e-12;
 
 // --- Refinement (refinement.cc, refinement_problem.cc) ---
 // With odometry the starts are compared on the first this many

@@ -422,7 +422,9 @@ TEST(Diagnosis, TwoEqualMinimaAreAmbiguous) {
                          internal::AmbiguityThreshold(EstimatorOptions()));
     if (!outcome.status.ok() || outcome.solutions.size() < 2) continue;
     EstimateResult result;
-    internal::Diagnose(problem, EstimatorOptions(), outcome.solutions, &result);
+    internal::Diagnose(problem, EstimatorOptions(), outcome.solutions,
+                       internal::AmbiguityThreshold(EstimatorOptions()),
+                       &result);
     if (result.status.code() == StatusCode::kUnobservable) continue;
     EXPECT_EQ(result.status.code(), StatusCode::kAmbiguous)
         << result.status.ToString();
