@@ -36,6 +36,26 @@ unset(CMAKE_REQUIRED_FLAGS)
 option(RANGEPOSE_AVX2 "Compile the SD-WLS kernel with -mavx2 -mfma"
        ${RANGEPOSE_HOST_HAS_AVX2})
 option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+# The Python package (python/): on by default in a top-level build when
+# pybind11 and a Python 3 with its headers are found (Debian: python3-dev
+# python3-pybind11 python3-numpy), except with RANGEPOSE_SANITIZE (an
+# instrumented module cannot load into an uninstrumented python3). Debian's
+# /usr/bin/python3 is preferred to another python3 on PATH.
+set(_rangepose_python_default OFF)
+if(_rangepose_top AND NOT RANGEPOSE_SANITIZE)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(_rangepose_python_default ON)
+  endif()
+endif()
+option(RANGEPOSE_BUILD_PYTHON "Build the Python package (pybind11)"
+       ${_rangepose_python_default})
 
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   add_compile_options(-Wall -Wextra)
@@ -145,6 +165,21 @@ endif()
 if(RANGEPOSE_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(RANGEPOSE_BUILD_PYTHON)
+  if(NOT pybind11_FOUND)
+    if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+      set(Python3_EXECUTABLE /usr/bin/python3)
+    endif()
+    find_package(Python3 COMPONENTS Interpreter Development.Module REQUIRED)
+    find_package(pybind11 2.6 CONFIG REQUIRED)
+  endif()
+  if(NOT TARGET rangepose_cli_estimate)
+    find_package(nlohmann_json 3 REQUIRED)
+    find_package(gflags REQUIRED)
+    add_subdirectory(cli)
+  endif()
+  add_subdirectory(python)
 endif()
 
 # Install and package config: find_package(rangepose CONFIG REQUIRED).

@@ -7,8 +7,9 @@ target_include_directories(rangepose_json_io PUBLIC
 target_link_libraries(rangepose_json_io PUBLIC
   rangepose::globalinit nlohmann_json::nlohmann_json)
 
-# From the parsed input to rangepose::Estimate() (solvers/) and back.
-add_library(rangepose_cli_estimate STATIC estimate_io.cc)
+# From the parsed input to rangepose::Estimate() (solvers/) and back, and
+# the whole program on a document (solve.h; also used by python/).
+add_library(rangepose_cli_estimate STATIC estimate_io.cc solve.cc)
 target_link_libraries(rangepose_cli_estimate PUBLIC
   rangepose_json_io rangepose::solvers)
 

@@ -5,7 +5,6 @@
 #include <gflags/gflags.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -16,11 +15,8 @@
 
 #include "estimate_io.h"
 #include "json_io.h"
-#include "rangepose/core/validation.h"
-#include "rangepose/globalinit/linear_five_distance.h"
-#include "rangepose/globalinit/sdwls_solver.h"
-#include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/solvers/estimator.h"
+#include "solve.h"
 
 #ifndef RANGEPOSE_VERSION
 #define RANGEPOSE_VERSION "unknown"
@@ -291,12 +287,6 @@ int Fail(const Status& status, const std::string& output) {
   return ExitCode(status);
 }
 
-// --init as the estimator's initializer.
-InitializerType Initializer() {
-  return FLAGS_init == "linear" ? InitializerType::kLinear
-                                : InitializerType::kSdWls;
-}
-
 bool IsDefault(const char* flag) {
   gflags::CommandLineFlagInfo info;
   return !gflags::GetCommandLineFlagInfo(flag, &info) || info.is_default;
@@ -344,68 +334,6 @@ Status ParseRefineOptions(bool refine, RefineOptions* options) {
   options->compute_covariance = !FLAGS_no_covariance;
   options->second_pass = !FLAGS_no_second_pass;
   options->outlier_rejection = !FLAGS_no_outlier_rejection;
-  return Status::Ok();
-}
-
-// --refine=none: the initializer alone, one stage.
-Status SolveInitializerOnly(const Problem& problem, Report* report) {
-  const std::vector<RangeMeasurement>& ms = problem.measurements;
-  Status status = CheckRotationObservable(ms);
-  if (!status.ok()) return status;
-  report->num_measurements = static_cast<int>(ms.size());
-  const auto start = std::chrono::steady_clock::now();
-  auto seconds = [start] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                         start)
-        .count();
-  };
-  if (FLAGS_init == "sdwls") {
-    const SdWlsResult result = problem.has_range_covariance
-                                   ? SolveSdWls(ms, problem.range_covariance)
-                                   : SolveSdWls(ms);
-    if (!result.status.ok()) return result.status;
-    report->stages.push_back(SdWlsStage(result));
-    report->stages.back().extras.emplace_back("seconds", seconds());
-    return Status::Ok();
-  }
-  const LinearFiveDistanceResult result = SolveLinearFiveDistance(ms);
-  if (!result.status.ok()) return result.status;
-  Matrix8d M;
-  if (problem.has_range_covariance) {
-    status = SdWlsDataMatrix(ms, problem.range_covariance, &M);
-    if (!status.ok()) return status;
-  } else {
-    M = SdWlsDataMatrix(ms);
-  }
-  report->stages.push_back(LinearStage(result, SdWlsCost(M, result.pose)));
-  report->stages.back().extras.emplace_back("seconds", seconds());
-  return Status::Ok();
-}
-
-// --refine=ceres: rangepose::Estimate. Returns the failure, or Ok with
-// *report holding an ok, ambiguous or unobservable result.
-Status SolveWithCeres(const Problem& problem, const RefineOptions& flags,
-                      Report* report) {
-  EstimationProblem estimation;
-  Status status = ToEstimationProblem(problem, &estimation);
-  if (!status.ok()) return status;
-  const InitializerType initializer = Initializer();
-  const EstimateResult result =
-      Estimate(estimation, ToEstimatorOptions(initializer, flags));
-  if (!IsReportable(result)) return result.status;
-  *report =
-      EstimateReport(result, static_cast<int>(problem.measurements.size()));
-  if (initializer == InitializerType::kLinear) {
-    // The estimator does not keep the linear method's conditioning; the
-    // method is deterministic, so this is the same solve.
-    const LinearFiveDistanceResult linear =
-        SolveLinearFiveDistance(problem.measurements);
-    for (Stage& stage : report->stages) {
-      if (stage.name == "linear" && linear.status.ok()) {
-        stage.extras.emplace_back("condition_number", linear.condition_number);
-      }
-    }
-  }
   return Status::Ok();
 }
 
@@ -462,9 +390,13 @@ int Run(int argc, char** argv) {
   status = ParseProblemJson(text, &problem);
   if (!status.ok()) return Fail(status, output);
 
+  SolveOptions solve;
+  solve.initializer = FLAGS_init == "linear" ? InitializerType::kLinear
+                                             : InitializerType::kSdWls;
+  solve.refine = refine;
+  solve.refinement = refine_options;
   Report report;
-  status = refine ? SolveWithCeres(problem, refine_options, &report)
-                  : SolveInitializerOnly(problem, &report);
+  status = SolveProblem(problem, solve, &report);
   if (!status.ok()) return Fail(status, output);
 
   std::string json;
