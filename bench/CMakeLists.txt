@@ -10,3 +10,10 @@ add_executable(rangepose_bench globalinit_bench.cc estimator_bench.cc)
 target_link_libraries(rangepose_bench PRIVATE rangepose::testing
                       rangepose::globalinit rangepose::solvers
                       benchmark::benchmark)
+# BM_EstimateProblemFile (problem_file_bench.cc) reads the CLI's input
+# documents; bench/python_overhead.py uses it to time the Python binding
+# against the same problems in C++.
+if(TARGET rangepose_cli_estimate)
+  target_sources(rangepose_bench PRIVATE problem_file_bench.cc)
+  target_link_libraries(rangepose_bench PRIVATE rangepose_cli_estimate)
+endif()

@@ -51,6 +51,20 @@ if(RANGEPOSE_BUILD_TESTS)
       ENVIRONMENT
         "PYTHONPATH=${PROJECT_BINARY_DIR}/python;RANGEPOSE_CLI=$<TARGET_FILE:rangepose_cli>;RANGEPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       TIMEOUT 600)
+    # The example runs (briefly) through the same package.
+    execute_process(COMMAND ${Python3_EXECUTABLE} -c "import matplotlib"
+                    RESULT_VARIABLE _rangepose_has_matplotlib OUTPUT_QUIET
+                    ERROR_QUIET)
+    if(_rangepose_has_matplotlib EQUAL 0)
+      add_test(NAME python_example_monte_carlo
+               COMMAND ${Python3_EXECUTABLE}
+                       ${PROJECT_SOURCE_DIR}/examples/python/monte_carlo.py
+                       --trials=20 --sizes=5,15
+                       --output=${CMAKE_CURRENT_BINARY_DIR}/monte_carlo.png)
+      set_tests_properties(python_example_monte_carlo PROPERTIES
+        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+        PASS_REGULAR_EXPRESSION "wrote .*monte_carlo.png")
+    endif()
     # The threads test compares wall times: nothing else may run then.
     set_tests_properties(python_threads PROPERTIES RUN_SERIAL TRUE)
   else()

@@ -17,6 +17,8 @@ packages=(
   libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev
   libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
   clang-format gnuplot-nox zlib1g-dev
+  python3-dev python3-pybind11 pybind11-dev python3-numpy python3-pytest
+  python3-matplotlib
   "$@"
 )
 

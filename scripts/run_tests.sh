@@ -5,6 +5,7 @@
 #   2. install to a temporary prefix, then build and run tests/consumer against
 #      it (find_package(rangepose CONFIG REQUIRED)),
 #   3. build/bin/rangepose on examples/data/two_robots.json (must succeed),
+#      and the installed Python package (python/) on it,
 #   4. build/bin/rangepose_bench once with a tiny minimum time,
 #   5. clang-format --dry-run -Werror on every *.h and *.cc,
 #   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
@@ -96,6 +97,32 @@ run_example() {
   cat "$work/example.json"
 }
 
+# The Python package as installed: imported from the install prefix by the
+# python3 it was built for, it must solve the bundled example.
+run_python_install() {
+  local cache="$build_abs/CMakeCache.txt" prefix="$work/python-prefix"
+  if ! grep -q '^RANGEPOSE_BUILD_PYTHON:BOOL=ON' "$cache"; then
+    echo "run_tests: the Python package was not built (RANGEPOSE_BUILD_PYTHON" \
+      "is off: are python3-dev and python3-pybind11 installed?)" >&2
+    return 1
+  fi
+  local python dir
+  python="$(sed -n 's/^_Python3_EXECUTABLE:INTERNAL=//p' "$cache")"
+  dir="$(sed -n 's/^RANGEPOSE_PYTHON_INSTALL_DIR:STRING=//p' "$cache")"
+  cmake --install "$build_abs" --prefix "$prefix" >"$work/python-install.log" ||
+    { cat "$work/python-install.log"; return 1; }
+  (cd "$work" && PYTHONPATH="$prefix/$dir" "$python" - "$RANGEPOSE_ROOT/$example" "$prefix" <<'PY'
+import json, sys
+import rangepose
+assert rangepose.__file__.startswith(sys.argv[2]), rangepose.__file__
+with open(sys.argv[1]) as f:
+    out = rangepose.estimate_json(json.load(f))
+assert out["status"] == "ok", out
+print("python: installed package", rangepose.__file__, "pose", out["pose"])
+PY
+  )
+}
+
 run_bench() {
   local bin="$build_abs/bin/rangepose_bench"
   if [ ! -x "$bin" ]; then
@@ -108,7 +135,7 @@ run_bench() {
 run_format() {
   local dirs=() d
   for d in core globalinit cli tests testing bench tools examples cost_functions \
-           solvers; do
+           solvers python; do
     [ -d "$d" ] && dirs+=("$d")
   done
   local files=()
@@ -140,6 +167,7 @@ stage consumer run_consumer
 example=examples/data/two_robots.json
 if [ -f "$example" ]; then
   stage example run_example
+  stage python-install run_python_install
 else
   echo "run_tests: skipped: example ($example missing)"
 fi
