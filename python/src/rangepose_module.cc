@@ -7,6 +7,7 @@
 // with the Python argument names); ok, ambiguous, unobservable and
 // solver_failure -> results (status as the CLI's words); internal ->
 // RuntimeError. The GIL is released while a solver runs.
+#include <ceres/types.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -636,6 +637,14 @@ PYBIND11_MODULE(_rangepose, m) {
           "iterations",
           [](const EstimatePyResult& r) { return r.result.iterations; },
           "Ceres iterations of the refinement.")
+      .def_property_readonly(
+          "termination",
+          [](const EstimatePyResult& r) {
+            return std::string(
+                ceres::TerminationTypeToString(r.result.termination));
+          },
+          "Ceres' termination type of the kept refinement, e.g. "
+          "\"CONVERGENCE\".")
       .def_property_readonly(
           "information_eigenvalues",
           [](const EstimatePyResult& r) {

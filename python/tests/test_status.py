@@ -20,6 +20,8 @@ def test_ok_has_covariance_and_one_minimum(instance):
     d[2] = (d[2] + np.pi) % (2 * np.pi) - np.pi
     assert d @ np.linalg.solve(r.covariance, d) < 16.27  # chi2_3(0.999)
     assert r.stages[-1].name == "refine"
+    assert r.termination in ("CONVERGENCE", "USER_SUCCESS")
+    assert r.iterations >= 1
     assert r.outliers.dtype == np.int64
 
 
