@@ -2,6 +2,7 @@
 add_library(rangepose_globalinit
   src/squared_distance_model.cc
   src/sdwls_solver.cc
+  src/sdwls_profile.cc
   src/linear_five_distance.cc
   src/odometry.cc
   src/squared_residual_covariance.cc

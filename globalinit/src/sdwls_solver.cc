@@ -10,7 +10,9 @@
 #include <string>
 
 #include "rangepose/core/validation.h"
+#include "rangepose/globalinit/three_range_solver.h"
 #include "sdwls_kernel.h"
+#include "sdwls_profile.h"
 #include "sdwls_template.inc"
 #include "squared_residual_covariance.h"
 
@@ -81,6 +83,9 @@ bool SdWlsOptions::IsValid(std::string* error) const {
   }
   if (!(duplicate_tolerance > 0.0 && duplicate_tolerance < 1.0)) {
     return fail("duplicate_tolerance must be in (0, 1)");
+  }
+  if (check_headings < 0 || check_headings > 100000) {
+    return fail("check_headings must be in [0, 100000]");
   }
   return true;
 }
@@ -528,6 +533,120 @@ Status ResidualCovariance(const std::vector<RangeMeasurement>& measurements,
   return Status::Ok();
 }
 
+// The self-check (docs/sdwls_template.md, "Self-check"). The heading profile
+// g(theta) = min_p F of (13) (on the lifted form M, exact per heading) is
+// sampled at K headings; with the answer's heading theta*, a sample with
+// g < g(theta*) - tol proves the root set lost the global minimum. Then the
+// lowest sampled minima are refined (golden section on g, Newton on the
+// residuals) and merged into `points`. Returns a failure when the check
+// still fails afterwards (or repair is off).
+Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
+                 const SdWlsOptions& options,
+                 std::vector<SdWlsStationaryPoint>* points, bool* repaired) {
+  const double scale = M.cwiseAbs().maxCoeff();
+  const Matrix8d Ms = M / scale;
+  const int k_count = options.check_headings;
+  const double step = 2.0 * M_PI / k_count;
+  // Samples on a fixed grid (an answer's own heading needs no sample).
+  constexpr int kMaxStackSamples = 256;
+  internal::ProfilePoint stack_samples[kMaxStackSamples];
+  std::vector<internal::ProfilePoint> heap_samples;
+  internal::ProfilePoint* samples = stack_samples;
+  if (k_count > kMaxStackSamples) {
+    heap_samples.resize(k_count);
+    samples = heap_samples.data();
+  }
+  int lowest = 0;
+  for (int k = 0; k < k_count; ++k) {
+    samples[k] = internal::MinimizeOverTranslation(Ms, -M_PI + k * step);
+    if (samples[k].cost < samples[lowest].cost) lowest = k;
+  }
+  auto tolerance = [](const internal::ProfilePoint& at) {
+    const double r = 1.0 + at.p.squaredNorm();
+    return 1e-8 * std::abs(at.cost) + 1e-13 * r * r;
+  };
+  // (13) on the lifted form at the answer, as the samples are.
+  auto answer_cost = [&]() {
+    return points->empty() ? std::numeric_limits<double>::infinity()
+                           : SdWlsCost(Ms, points->front().pose);
+  };
+  // A sampled local minimum k predicts the profile's minimum near it by the
+  // parabola through samples k - 1, k, k + 1 (never above g_k).
+  auto predicted = [&](int k) {
+    const double gm = samples[(k + k_count - 1) % k_count].cost;
+    const double g0 = samples[k].cost;
+    const double gp = samples[(k + 1) % k_count].cost;
+    if (g0 > gm || g0 > gp) return std::numeric_limits<double>::infinity();
+    const double curvature = gp - 2.0 * g0 + gm;
+    if (!(curvature > 0.0)) return g0;
+    return g0 - (gp - gm) * (gp - gm) / (8.0 * curvature);
+  };
+  auto check_passes = [&](double answer) {
+    return samples[lowest].cost >= answer - tolerance(samples[lowest]);
+  };
+  double answer = answer_cost();
+  bool suspect = !check_passes(answer);
+  for (int k = 0; k < k_count && !suspect; ++k) {
+    suspect = predicted(k) < answer - tolerance(samples[k]);
+  }
+  if (!suspect) return Status::Ok();
+
+  if (options.repair) {
+    const Pose2 before = points->empty() ? Pose2() : points->front().pose;
+    const bool had_answer = !points->empty();
+    // Discrete local minima of the sampled profile below the answer, lowest
+    // first; the first few are refined.
+    constexpr int kMaxRepairs = 3;
+    int picked[kMaxRepairs];
+    int num_picked = 0;
+    for (int round = 0; round < kMaxRepairs; ++round) {
+      int best = -1;
+      for (int k = 0; k < k_count; ++k) {
+        const double c = predicted(k);
+        if (!(c < answer - tolerance(samples[k]))) continue;
+        if (std::find(picked, picked + num_picked, k) != picked + num_picked) {
+          continue;
+        }
+        if (best < 0 || c < predicted(best)) best = k;
+      }
+      if (best < 0) break;
+      picked[num_picked++] = best;
+    }
+    for (int j = 0; j < num_picked; ++j) {
+      const double theta = samples[picked[j]].theta;
+      const internal::ProfilePoint refined =
+          internal::RefineProfileMinimum(Ms, theta - step, theta + step, 40);
+      SdWlsStationaryPoint point;
+      point.pose =
+          Pose2{refined.p.x(), refined.p.y(), WrapAngle(refined.theta)};
+      point.pose = Polish(Ms, point.pose, options.max_polish_iterations);
+      model.Refine(options.max_polish_iterations, &point);
+      if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
+      MergeStationaryPoint(point, options.duplicate_tolerance, points);
+    }
+    SortByCost(points);
+    answer = answer_cost();
+    if (check_passes(answer)) {
+      *repaired = !had_answer || points->front().pose.x != before.x ||
+                  points->front().pose.y != before.y ||
+                  points->front().pose.theta != before.theta;
+      return Status::Ok();
+    }
+  }
+  const internal::ProfilePoint& low = samples[lowest];
+  std::string message =
+      "SD-WLS self-check: the heading profile of (13) at theta = " +
+      std::to_string(low.theta) + " rad is below the best stationary point " +
+      "found; the root set of the action matrix is incomplete";
+  message +=
+      options.repair ? " and the repair did not converge" : " (repair is off)";
+  return Status::SolverFailure(message);
+}
+
+constexpr char kSingularTemplateMessage[] =
+    "the SD-WLS elimination template is numerically singular; the motion "
+    "may be degenerate (e.g. the robots move in rigid formation)";
+
 SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                   const Eigen::MatrixXd* range_covariance,
                   const SdWlsOptions& options,
@@ -589,11 +708,31 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   std::vector<SdWlsStationaryPoint> candidates;
   result.num_complex_solutions = StationaryPointsOfDataMatrix(
       M, options, kLooseAcceptTolerance, &candidates);
-  if (result.num_complex_solutions < 0) {
-    result.status = Status::SolverFailure(
-        "the SD-WLS elimination template is numerically singular; the "
-        "motion may be degenerate (e.g. the robots move in rigid formation)");
+  const bool singular_template = result.num_complex_solutions < 0;
+  if (singular_template && options.check_headings == 0) {
+    result.status = Status::SolverFailure(kSingularTemplateMessage);
     return result;
+  }
+  if (n == 3) {
+    // The minimal problem: its exact solutions (three_range_solver.h) are
+    // the zero-cost minima of (13), found also where the action matrix
+    // loses them (far field). z'_i = d_i^2 there (eq. 21).
+    std::vector<RangeMeasurement> exact(normalized);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      exact[i].range = std::sqrt(std::max(
+          SquaredRangeMeasurement(normalized[i].range, variances(i)), 0.0));
+    }
+    std::vector<Pose2> poses;
+    if (SolveThreeRanges(exact[0], exact[1], exact[2], &poses).ok()) {
+      for (const Pose2& pose : poses) {
+        SdWlsStationaryPoint point;
+        point.pose = pose;
+        candidates.push_back(point);
+      }
+    }
+  }
+  if (options.root_set_hook_for_testing != nullptr) {
+    options.root_set_hook_for_testing(&candidates);
   }
   const ResidualModel model(normalized, variances, covariance);
   for (SdWlsStationaryPoint& point : candidates) {
@@ -603,10 +742,23 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                          &result.stationary_points);
   }
   SortByCost(&result.stationary_points);
+  if (options.check_headings > 0) {
+    result.status = SelfCheck(M, model, options, &result.stationary_points,
+                              &result.repaired);
+    // An empty root set keeps the messages below.
+    if (!result.status.ok() && !result.stationary_points.empty()) {
+      return result;
+    }
+    result.status = Status::Ok();
+  }
   for (SdWlsStationaryPoint& point : result.stationary_points) {
     point.pose = normalization.Unapply(point.pose);
   }
   result.num_real_solutions = static_cast<int>(result.stationary_points.size());
+  if (result.stationary_points.empty() && singular_template) {
+    result.status = Status::SolverFailure(kSingularTemplateMessage);
+    return result;
+  }
   if (result.stationary_points.empty()) {
     result.status = Status::SolverFailure(
         "no real stationary point of the SD-WLS cost was found to full "

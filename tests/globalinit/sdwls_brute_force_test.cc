@@ -461,6 +461,101 @@ TEST(BruteForceTest, DiagonalCovariance) { RunBatch(false, 300, 100000); }
 
 TEST(BruteForceTest, FullCovariance) { RunBatch(true, 200, 200000); }
 
+// Far field (issue: SD-WLS that holds in every geometry): robots spread over
+// +-M in their own frames, D apart, for D / M from 0.1 to 1000. Generated
+// here: p = D (cos b, sin b), u_i, v_i uniform in [-M, M]^2.
+Instance FarFieldInstance(double ratio, int n, bool full, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  constexpr double kHalfWidth = 10.0;  // M, metres.
+  const double sigma = 0.05;
+  Instance inst;
+  const double bearing = testing::Uniform(rng, -M_PI, M_PI);
+  const double theta = testing::Uniform(rng, -M_PI, M_PI);
+  const double distance = ratio * kHalfWidth;
+  inst.truth =
+      Pose2{distance * std::cos(bearing), distance * std::sin(bearing), theta};
+  std::normal_distribution<double> normal(0.0, 1.0);
+  inst.measurements.resize(n);
+  inst.true_distances.resize(n);
+  for (int i = 0; i < n; ++i) {
+    RangeMeasurement& m = inst.measurements[i];
+    const double ux = testing::Uniform(rng, -kHalfWidth, kHalfWidth);
+    const double uy = testing::Uniform(rng, -kHalfWidth, kHalfWidth);
+    const double vx = testing::Uniform(rng, -kHalfWidth, kHalfWidth);
+    const double vy = testing::Uniform(rng, -kHalfWidth, kHalfWidth);
+    m.u = Eigen::Vector2d(ux, uy);
+    m.v = Eigen::Vector2d(vx, vy);
+    m.sigma = sigma;
+    inst.true_distances(i) = (inst.truth.Transform(m.v) - m.u).norm();
+  }
+  inst.full_covariance = full;
+  Eigen::MatrixXd R = sigma * sigma * Eigen::MatrixXd::Identity(n, n);
+  if (full) {
+    // R = sigma^2 (0.5 I + 0.5 K), K a correlation matrix.
+    Eigen::MatrixXd G(n, n);
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) G(i, j) = normal(rng);
+    }
+    Eigen::MatrixXd K = G * G.transpose();
+    const Eigen::VectorXd d = K.diagonal().cwiseSqrt().cwiseInverse();
+    K = d.asDiagonal() * K * d.asDiagonal();
+    R = sigma * sigma * (0.5 * Eigen::MatrixXd::Identity(n, n) + 0.5 * K);
+  }
+  inst.range_covariance = R;
+  const Eigen::LLT<Eigen::MatrixXd> llt(R);
+  Eigen::VectorXd noise(n);
+  for (int i = 0; i < n; ++i) noise(i) = normal(rng);
+  noise = llt.matrixL() * noise;
+  for (int i = 0; i < n; ++i) {
+    inst.measurements[i].range = std::abs(inst.true_distances(i) + noise(i));
+  }
+  return inst;
+}
+
+// The global minimum of (13) over a sweep of D / M, several N, both
+// covariance kinds, against the brute force above.
+TEST(BruteForceTest, FarFieldSweep) {
+  static const double kRatios[] = {0.1, 1.0, 10.0, 30.0, 100.0, 300.0, 1000.0};
+  static const int kSizes[] = {3, 4, 5, 8, 10, 20, 50};
+  const int per_ratio = testing::ScaledTrialCount(40, 8);
+  int total_misses = 0;
+  for (double ratio : kRatios) {
+    int misses = 0, errors = 0;
+    for (int k = 0; k < per_ratio; ++k) {
+      const uint64_t seed = 400000 + 1000 * static_cast<uint64_t>(ratio) + k;
+      const int n = kSizes[k % 7];
+      const bool full = (k / 7) % 2 == 1;
+      const Instance inst = FarFieldInstance(ratio, n, full, seed);
+      const SdWlsResult r =
+          full ? SolveSdWls(inst.measurements, inst.range_covariance)
+               : SolveSdWls(inst.measurements);
+      const ReferenceSdWls ref(inst.measurements, inst.range_covariance);
+      const std::vector<BruteForce::Minimum> minima = BruteForce(ref).Run();
+      ASSERT_FALSE(minima.empty());
+      const double bf_cost = minima.front().cost;
+      if (!r.status.ok()) {
+        ++errors;
+        ADD_FAILURE() << "D/M " << ratio << " seed " << seed << " N " << n
+                      << ": " << r.status.ToString();
+        continue;
+      }
+      const double solver_cost = ref.Cost(r.pose);
+      if (solver_cost - bf_cost > 1e-9 * solver_cost + 1e-20 * ref.CostUnit()) {
+        ++misses;
+        ADD_FAILURE() << "D/M " << ratio << " seed " << seed << " N " << n
+                      << (full ? " full R" : " diagonal R") << ": solver "
+                      << Describe(r.pose) << " cost " << solver_cost
+                      << ", brute force " << Describe(minima.front().pose)
+                      << " cost " << bf_cost;
+      }
+    }
+    std::printf("[ far field ] D/M %7.1f: %d instances, %d misses, %d errors\n",
+                ratio, per_ratio, misses, errors);
+    total_misses += misses + errors;
+  }
+  EXPECT_EQ(total_misses, 0);
+}
+
 // The brute force itself finds the truth of noise-free instances (so a
 // failure above is not a weakness of the reference).
 TEST(BruteForceTest, ReferenceFindsNoiseFreeTruth) {

@@ -29,6 +29,18 @@
 
 namespace rangepose {
 
+// One real stationary point of (13).
+struct SdWlsStationaryPoint {
+  Pose2 pose;
+  double cost = 0.0;  // (13) at pose.
+  // max |(14a)|, |(14b)| at pose, relative to the data scale (after
+  // polishing); (14c) holds exactly since c = cos(theta), s = sin(theta).
+  double polynomial_residual = 0.0;
+  // max |(14a)|, |(14b)| at the root as the eigen solver returned it.
+  double unpolished_residual = 0.0;
+  bool is_minimum = false;  // Hessian of (13) positive definite.
+};
+
 struct SdWlsOptions {
   // Translate and scale the data to unit spread before solving, and map the
   // answer back. Default true; turn off only to test the raw solver.
@@ -51,20 +63,21 @@ struct SdWlsOptions {
   // Polished roots closer than this (relative, in normalised units) are
   // merged. Default 1e-6.
   double duplicate_tolerance = 1e-6;
+  // Self-check (docs/sdwls_template.md, "Self-check"): the heading profile
+  // g(theta) = min_p (13) is evaluated exactly at this many equally spaced
+  // headings and compared with the returned minimum; a lower sample means
+  // the root set lost the global minimum. 0 turns the check off. Default 64.
+  int check_headings = 64;
+  // When the check finds a lower sample, refine the profile's minima there
+  // and add them as stationary points (status ok, `repaired` set); when
+  // false, or when the repair fails, the status is a solver failure.
+  bool repair = true;
+  // Tests only: called on the candidate roots of the action matrix
+  // (normalised units) before polishing, e.g. to drop some on purpose.
+  void (*root_set_hook_for_testing)(std::vector<SdWlsStationaryPoint>*) =
+      nullptr;
 
   bool IsValid(std::string* error) const;
-};
-
-// One real stationary point of (13).
-struct SdWlsStationaryPoint {
-  Pose2 pose;
-  double cost = 0.0;  // (13) at pose.
-  // max |(14a)|, |(14b)| at pose, relative to the data scale (after
-  // polishing); (14c) holds exactly since c = cos(theta), s = sin(theta).
-  double polynomial_residual = 0.0;
-  // max |(14a)|, |(14b)| at the root as the eigen solver returned it.
-  double unpolished_residual = 0.0;
-  bool is_minimum = false;  // Hessian of (13) positive definite.
 };
 
 struct SdWlsResult {
@@ -75,6 +88,9 @@ struct SdWlsResult {
   std::vector<SdWlsStationaryPoint> stationary_points;
   int num_complex_solutions = 0;  // solutions of (14), real or not (28).
   int num_real_solutions = 0;     // stationary_points.size().
+  // The self-check found the action matrix's root set incomplete and the
+  // heading profile supplied the global minimum (see SdWlsOptions::repair).
+  bool repaired = false;
 };
 
 // Independent ranges: R = diag(sigma_i^2).
