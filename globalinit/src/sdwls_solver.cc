@@ -21,6 +21,9 @@ namespace {
 
 namespace tmpl = internal::sdwls_template;
 
+// sigma_i >= this times the median sigma in the data matrix M (not in the
+// residual polish); see Solve.
+constexpr double kRelativeSigmaFloor = 1e-3;
 // Roots kept after polishing on M, before the residual-based polish.
 constexpr double kLooseAcceptTolerance = 1e-4;
 using Complex = std::complex<double>;
@@ -541,7 +544,7 @@ Status ResidualCovariance(const std::vector<RangeMeasurement>& measurements,
 // residuals) and merged into `points`. Returns a failure when the check
 // still fails afterwards (or repair is off).
 Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
-                 const SdWlsOptions& options,
+                 const SdWlsOptions& options, double relative_tolerance,
                  std::vector<SdWlsStationaryPoint>* points, bool* repaired) {
   const double scale = M.cwiseAbs().maxCoeff();
   const Matrix8d Ms = M / scale;
@@ -561,9 +564,9 @@ Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
     samples[k] = internal::MinimizeOverTranslation(Ms, -M_PI + k * step);
     if (samples[k].cost < samples[lowest].cost) lowest = k;
   }
-  auto tolerance = [](const internal::ProfilePoint& at) {
+  auto tolerance = [relative_tolerance](const internal::ProfilePoint& at) {
     const double r = 1.0 + at.p.squaredNorm();
-    return 1e-8 * std::abs(at.cost) + 1e-13 * r * r;
+    return relative_tolerance * std::abs(at.cost) + 1e-13 * r * r;
   };
   // (13) on the lifted form at the answer, as the samples are.
   auto answer_cost = [&]() {
@@ -627,9 +630,12 @@ Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
     SortByCost(points);
     answer = answer_cost();
     if (check_passes(answer)) {
-      *repaired = !had_answer || points->front().pose.x != before.x ||
-                  points->front().pose.y != before.y ||
-                  points->front().pose.theta != before.theta;
+      const Pose2& now = points->front().pose;
+      *repaired =
+          !had_answer ||
+          std::hypot(now.x - before.x, now.y - before.y) +
+                  std::abs(WrapAngle(now.theta - before.theta)) >
+              options.duplicate_tolerance * (1.0 + now.translation().norm());
       return Status::Ok();
     }
   }
@@ -688,8 +694,23 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                          normalization.length, &covariance);
   if (!result.status.ok()) return result;
   Matrix8d M;
+  bool sigma_floored = false;
   if (covariance.is_diagonal()) {
-    M = SdWlsDataMatrix(normalized);
+    // A relative sigma floor for M only: weights spanning more than 1e6
+    // would leave the other rows below M's rounding (one sigma = 1e-12 among
+    // 0.05 spans 2.5e21). The residual polish below uses the true weights.
+    std::vector<double> sigmas(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) sigmas[i] = normalized[i].sigma;
+    std::nth_element(sigmas.begin(), sigmas.begin() + n / 2, sigmas.end());
+    const double floor = kRelativeSigmaFloor * sigmas[n / 2];
+    if (*std::min_element(sigmas.begin(), sigmas.end()) < floor) {
+      sigma_floored = true;
+      std::vector<RangeMeasurement> floored(normalized);
+      for (RangeMeasurement& m : floored) m.sigma = std::max(m.sigma, floor);
+      M = SdWlsDataMatrix(floored);
+    } else {
+      M = SdWlsDataMatrix(normalized);
+    }
   } else {
     // M = A^T S^-1 A through the whitened rows [a_i; b_i] (eq. 13).
     Eigen::MatrixXd rows(n, 8);
@@ -743,8 +764,9 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   }
   SortByCost(&result.stationary_points);
   if (options.check_headings > 0) {
-    result.status = SelfCheck(M, model, options, &result.stationary_points,
-                              &result.repaired);
+    // With the floor, M's minimum is near, not at, the true one.
+    result.status = SelfCheck(M, model, options, sigma_floored ? 1e-4 : 1e-8,
+                              &result.stationary_points, &result.repaired);
     // An empty root set keeps the messages below.
     if (!result.status.ok() && !result.stationary_points.empty()) {
       return result;

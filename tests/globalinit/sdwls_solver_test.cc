@@ -612,3 +612,111 @@ TEST(LargeNoiseFreeTest, RecoversTruthAtOneHundredThousand) {
 
 }  // namespace
 }  // namespace rangepose
+
+namespace rangepose {
+namespace {
+
+// Root-set corruptions for the self-check (SdWlsOptions::
+// root_set_hook_for_testing): the action matrix "loses" roots.
+void DropAllRoots(std::vector<SdWlsStationaryPoint>* roots) { roots->clear(); }
+void KeepLastRoot(std::vector<SdWlsStationaryPoint>* roots) {
+  if (roots->size() > 1) roots->erase(roots->begin(), roots->end() - 1);
+}
+
+// The self-check finds a lost global minimum and repairs it: with the root
+// set emptied, or cut to one root, the answer is the uncorrupted solve's
+// (checked against the brute force in sdwls_brute_force_test.cc).
+TEST(SelfCheckTest, RepairsACorruptedRootSet) {
+  int repaired = 0, instances = 0;
+  for (int seed = 0; seed < 40; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 4 + seed % 6;
+    opt.full_covariance = seed % 3 == 0;
+    const Instance inst = GenerateInstance(opt, 900000 + seed);
+    auto solve = [&](const SdWlsOptions& o) {
+      return inst.full_covariance
+                 ? SolveSdWls(inst.measurements, inst.range_covariance, o)
+                 : SolveSdWls(inst.measurements, o);
+    };
+    const SdWlsResult clean = solve(SdWlsOptions());
+    ASSERT_TRUE(clean.status.ok()) << clean.status.ToString();
+    EXPECT_FALSE(clean.repaired) << "seed " << seed;
+    const ReferenceSdWls ref(inst.measurements, inst.range_covariance);
+    for (auto hook : {&DropAllRoots, &KeepLastRoot}) {
+      SdWlsOptions o;
+      o.root_set_hook_for_testing = hook;
+      const SdWlsResult r = solve(o);
+      ++instances;
+      ASSERT_TRUE(r.status.ok())
+          << "seed " << seed << ": " << r.status.ToString();
+      repaired += r.repaired;
+      EXPECT_LE(ref.Cost(r.pose),
+                ref.Cost(clean.pose) * (1.0 + 1e-9) + 1e-20 * ref.CostUnit())
+          << "seed " << seed;
+      // An emptied root set can only be answered by the repair.
+      if (hook == &DropAllRoots) {
+        EXPECT_TRUE(r.repaired);
+      }
+    }
+  }
+  std::printf("[ self-check ] %d corrupted solves, %d repaired\n", instances,
+              repaired);
+  EXPECT_GE(repaired, 40);
+}
+
+// Without the repair, a root set that lost the global minimum is reported,
+// never returned as ok.
+TEST(SelfCheckTest, ReportsALostMinimumWithoutRepair) {
+  int failures = 0;
+  for (int seed = 0; seed < 40; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 4 + seed % 6;
+    const Instance inst = GenerateInstance(opt, 910000 + seed);
+    const SdWlsResult clean = SolveSdWls(inst.measurements);
+    ASSERT_TRUE(clean.status.ok()) << clean.status.ToString();
+    SdWlsOptions o;
+    o.repair = false;
+    o.root_set_hook_for_testing = &KeepLastRoot;
+    const SdWlsResult r = SolveSdWls(inst.measurements, o);
+    const ReferenceSdWls ref(inst.measurements, inst.range_covariance);
+    if (r.status.ok()) {
+      // Then the kept root was the global minimum.
+      EXPECT_LE(ref.Cost(r.pose),
+                ref.Cost(clean.pose) * (1.0 + 1e-9) + 1e-20 * ref.CostUnit())
+          << "seed " << seed;
+    } else {
+      ++failures;
+      EXPECT_EQ(r.status.code(), StatusCode::kSolverFailure);
+      EXPECT_NE(r.status.message().find("self-check"), std::string::npos)
+          << r.status.message();
+    }
+  }
+  std::printf("[ self-check ] 40 solves cut to one root: %d reported\n",
+              failures);
+  EXPECT_GE(failures, 10);
+}
+
+// One very precise range among ordinary ones (weights spanning 2.5e21): the
+// global minimum of (13), against the brute force's cost function.
+TEST(SelfCheckTest, OnePreciseRangeAmongOrdinaryOnes) {
+  for (int seed = 0; seed < 10; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 8;
+    Instance inst = GenerateInstance(opt, 920000 + seed);
+    inst.measurements[3].sigma = 1e-12;
+    inst.measurements[3].range = inst.true_distances(3);
+    const SdWlsResult r = SolveSdWls(inst.measurements);
+    ASSERT_TRUE(r.status.ok())
+        << "seed " << seed << ": " << r.status.ToString();
+    // Near the truth, and the precise range is met.
+    EXPECT_LT(PositionError(r.pose, inst.truth), 0.5) << "seed " << seed;
+    EXPECT_LT(HeadingError(r.pose, inst.truth), 0.3) << "seed " << seed;
+    const double d3 =
+        (r.pose.Transform(inst.measurements[3].v) - inst.measurements[3].u)
+            .norm();
+    EXPECT_NEAR(d3, inst.measurements[3].range, 1e-9) << "seed " << seed;
+  }
+}
+
+}  // namespace
+}  // namespace rangepose
