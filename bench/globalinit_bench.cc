@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
 #include <random>
 #include <string>
 #include <vector>
@@ -67,6 +68,51 @@ BENCHMARK(BM_SdWlsSolve)
     ->Arg(1000)
     ->Arg(100000)
     ->Unit(benchmark::kMicrosecond);
+
+// Far field: positions uniform over +-M (M = 10 m) in each robot's frame,
+// the robots D = 300 M apart, sigma = 0.05 m.
+std::vector<std::vector<RangeMeasurement>> FarFieldInstances(int n, int count) {
+  std::vector<std::vector<RangeMeasurement>> out;
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> box(-10.0, 10.0), angle(-M_PI, M_PI);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  for (int k = 0; k < count; ++k) {
+    const double bearing = angle(rng), theta = angle(rng);
+    const Pose2 truth{3000.0 * std::cos(bearing), 3000.0 * std::sin(bearing),
+                      theta};
+    std::vector<RangeMeasurement> ms(n);
+    for (RangeMeasurement& m : ms) {
+      const double ux = box(rng), uy = box(rng), vx = box(rng), vy = box(rng);
+      m.u = Eigen::Vector2d(ux, uy);
+      m.v = Eigen::Vector2d(vx, vy);
+      m.sigma = 0.05;
+      m.range = (truth.Transform(m.v) - m.u).norm() + noise(rng);
+    }
+    out.push_back(ms);
+  }
+  return out;
+}
+
+void BM_SdWlsSolveFarField(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<std::vector<RangeMeasurement>> instances =
+      FarFieldInstances(n, kNumInstances);
+  size_t k = 0;
+  double repaired = 0.0;
+  for (auto _ : state) {
+    SdWlsResult result = SolveSdWls(instances[k]);
+    benchmark::DoNotOptimize(result);
+    if (!result.status.ok()) {
+      state.SkipWithError(result.status.ToString().c_str());
+      break;
+    }
+    repaired += result.repaired;
+    k = (k + 1) % instances.size();
+  }
+  state.counters["repaired"] =
+      benchmark::Counter(repaired, benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_SdWlsSolveFarField)->Arg(5)->Unit(benchmark::kMicrosecond);
 
 void BM_SdWlsSolveFullCovariance(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));

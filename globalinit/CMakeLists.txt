@@ -27,3 +27,12 @@ if(RANGEPOSE_AVX2)
 endif()
 target_sources(rangepose_globalinit PRIVATE
   $<TARGET_OBJECTS:rangepose_sdwls_kernel>)
+# Run-time dispatch of the template elimination (GCC, x86-64): compiled for
+# Haswell (AVX2, FMA) and for the baseline, chosen by the CPU at load time.
+option(RANGEPOSE_KERNEL_DISPATCH
+       "Compile the SD-WLS elimination for AVX2 and baseline, picked at run time"
+       ON)
+if(RANGEPOSE_KERNEL_DISPATCH)
+  target_compile_definitions(rangepose_sdwls_kernel
+                             PRIVATE RANGEPOSE_KERNEL_DISPATCH)
+endif()

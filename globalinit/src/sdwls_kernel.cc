@@ -2,6 +2,8 @@
 // 28 x 28 eigenproblem (see sdwls_kernel.h).
 #include "sdwls_kernel.h"
 
+#include <algorithm>
+#include <cmath>
 #include <complex>
 
 // A private copy of Eigen: every Eigen symbol of this translation unit lives
@@ -10,7 +12,6 @@
 #define Eigen rangepose_kernel_eigen
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 
 #include "sdwls_template.inc"
 
@@ -41,6 +42,68 @@ Matrix8c ToricChangeOfVariables() {
   return T;
 }
 
+constexpr int kTemplateSize = tmpl::kNumRows * tmpl::kNumColumns;
+struct TemplateBuffer {
+  alignas(64) double data[tmpl::kNumRows][tmpl::kNumColumns];
+};
+
+TemplateBuffer& ThreadTemplate() {
+  thread_local TemplateBuffer buffer;
+  return buffer;
+}
+
+// Gaussian elimination with partial pivoting of the template's first
+// kNumRows columns, applied to the whole rows (so the basis columns become
+// L^-1 P C_B), skipping zero multipliers (the template is 22% non-zero);
+// then back substitution with the trailing kNumReducible block of U.
+// Returns false on a zero pivot or a non-finite result.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    defined(RANGEPOSE_KERNEL_DISPATCH)
+__attribute__((target_clones("arch=haswell", "default")))
+#endif
+bool EliminateTemplate(TemplateBuffer* buffer,
+                       double X[tmpl::kNumReducible][tmpl::kNumBasis]) {
+  constexpr int kRows = tmpl::kNumRows, kCols = tmpl::kNumColumns;
+  double(*C)[kCols] = buffer->data;
+  for (int k = 0; k < kRows; ++k) {
+    int pivot = k;
+    double best = std::abs(C[k][k]);
+    for (int i = k + 1; i < kRows; ++i) {
+      const double a = std::abs(C[i][k]);
+      if (a > best) best = a, pivot = i;
+    }
+    if (!(best > 0.0)) return false;
+    if (pivot != k) {
+      for (int j = k; j < kCols; ++j) std::swap(C[k][j], C[pivot][j]);
+    }
+    const double inverse = 1.0 / C[k][k];
+    const double* row_k = C[k];
+    for (int i = k + 1; i < kRows; ++i) {
+      const double l = C[i][k] * inverse;
+      if (l == 0.0) continue;
+      double* row_i = C[i];
+      for (int j = k + 1; j < kCols; ++j) row_i[j] -= l * row_k[j];
+    }
+  }
+  // U_rr X = Y_r on the trailing block (rows and columns kNumExcess..).
+  for (int i = kRows - 1; i >= tmpl::kNumExcess; --i) {
+    double* x = X[i - tmpl::kNumExcess];
+    for (int j = 0; j < tmpl::kNumBasis; ++j) x[j] = C[i][kRows + j];
+    for (int m = i + 1; m < kRows; ++m) {
+      const double u = C[i][m];
+      if (u == 0.0) continue;
+      const double* xm = X[m - tmpl::kNumExcess];
+      for (int j = 0; j < tmpl::kNumBasis; ++j) x[j] -= u * xm[j];
+    }
+    const double inverse = 1.0 / C[i][i];
+    for (int j = 0; j < tmpl::kNumBasis; ++j) {
+      x[j] *= inverse;
+      if (!std::isfinite(x[j])) return false;
+    }
+  }
+  return true;
+}
+
 // The real action matrix of multiplication by cos(theta) in the quotient
 // ring, from the elimination template (tools/generate_sdwls_template.cc).
 // Returns false on numerical failure.
@@ -54,32 +117,29 @@ bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
     coefficients[t.equation][t.coefficient] +=
         static_cast<double>(t.factor) * H(t.h_row, t.h_col);
   }
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(tmpl::kNumRows, tmpl::kNumColumns);
+  // The template lives in per-thread storage (132.5 KiB, above glibc's
+  // mmap threshold): no heap allocation per call.
+  TemplateBuffer& C = ThreadTemplate();
+  std::fill(&C.data[0][0], &C.data[0][0] + kTemplateSize, 0.0);
   for (const tmpl::TemplateTerm& t : tmpl::kTemplateTerms) {
     const Complex& c = coefficients[t.equation][t.coefficient];
-    C(t.row, t.column) += t.factor * (t.part == 0 ? c.real() : c.imag());
+    C.data[t.row][t.column] += t.factor * (t.part == 0 ? c.real() : c.imag());
   }
   // [C_E C_R] [e; r] + C_B b = 0 on the solutions: eliminate the excess and
-  // reducible functions, [e; r] = -X b.
-  // Only the reducible rows of X are needed: forward substitution with L,
-  // then back substitution with the trailing block of U alone.
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu(C.leftCols(tmpl::kNumRows));
-  Eigen::MatrixXd Y = lu.permutationP() * C.rightCols(tmpl::kNumBasis);
-  lu.matrixLU().triangularView<Eigen::UnitLower>().solveInPlace(Y);
-  Eigen::Matrix<double, tmpl::kNumReducible, tmpl::kNumBasis> X_reducible =
-      Y.bottomRows(tmpl::kNumReducible);
-  lu.matrixLU()
-      .bottomRightCorner(tmpl::kNumReducible, tmpl::kNumReducible)
-      .triangularView<Eigen::Upper>()
-      .solveInPlace(X_reducible);
-  if (!X_reducible.allFinite()) return false;
+  // reducible functions, [e; r] = -X b. Only the reducible rows of X are
+  // needed: elimination on [C_E C_R | C_B], then back substitution with the
+  // trailing block alone.
+  double X_reducible[tmpl::kNumReducible][tmpl::kNumBasis];
+  if (!EliminateTemplate(&C, X_reducible)) return false;
 
   action->setZero();
   constexpr int kFirstBasisColumn = tmpl::kNumExcess + tmpl::kNumReducible;
   for (const tmpl::ActionTerm& t : tmpl::kActionTerms) {
     if (t.column < kFirstBasisColumn) {
-      action->row(t.basis) -=
-          t.factor * X_reducible.row(t.column - tmpl::kNumExcess);
+      const double* x = X_reducible[t.column - tmpl::kNumExcess];
+      for (int j = 0; j < tmpl::kNumBasis; ++j) {
+        (*action)(t.basis, j) -= t.factor * x[j];
+      }
     } else {
       (*action)(t.basis, t.column - kFirstBasisColumn) += t.factor;
     }

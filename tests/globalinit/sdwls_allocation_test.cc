@@ -1,0 +1,82 @@
+// Heap allocations of the SD-WLS solver, counted by replacing the global
+// operator new in this test binary.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include "../../globalinit/src/sdwls_kernel.h"
+#include "rangepose/globalinit/sdwls_solver.h"
+#include "rangepose/globalinit/squared_distance_model.h"
+#include "rangepose/testing/instances.h"
+
+// The replacements below pair malloc with free; GCC cannot see that the
+// global operator new is one of them.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<size_t> g_largest{0};
+}  // namespace
+
+void* operator new(size_t size) {
+  ++g_allocations;
+  size_t largest = g_largest.load();
+  while (size > largest && !g_largest.compare_exchange_weak(largest, size)) {
+  }
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+
+namespace rangepose {
+namespace {
+
+struct Counter {
+  Counter() : start(g_allocations.load()) { g_largest = 0; }
+  long count() const { return g_allocations.load() - start; }
+  long start;
+};
+
+// The kernel (template fill, elimination, 28 x 28 eigenproblem) allocates
+// nothing once its per-thread template storage exists.
+TEST(AllocationTest, KernelMakesNoHeapAllocation) {
+  testing::InstanceOptions opt;
+  opt.num_measurements = 8;
+  const testing::Instance inst = testing::GenerateInstance(opt, 5);
+  Matrix8d M = SdWlsDataMatrix(inst.measurements);
+  M /= M.cwiseAbs().maxCoeff();
+  constexpr int kN = internal::kSdWlsBasisSize;
+  double re[kN], im[kN], vre[kN * kN], vim[kN * kN];
+  ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim));
+  const Counter counter;
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim));
+  }
+  EXPECT_EQ(counter.count(), 0);
+}
+
+// SolveSdWls: no allocation reaches glibc's mmap threshold (128 KiB), so its
+// time does not depend on the allocator's history; the small ones are
+// counted (information).
+TEST(AllocationTest, SolveSdWlsMakesNoLargeAllocation) {
+  for (int n : {3, 5, 10, 100, 1000}) {
+    testing::InstanceOptions opt;
+    opt.num_measurements = n;
+    const testing::Instance inst = testing::GenerateInstance(opt, 7);
+    ASSERT_TRUE(SolveSdWls(inst.measurements).status.ok());
+    const Counter counter;
+    const SdWlsResult r = SolveSdWls(inst.measurements);
+    ASSERT_TRUE(r.status.ok());
+    std::printf("[ allocations ] N = %d: %ld allocations, largest %zu bytes\n",
+                n, counter.count(), g_largest.load());
+    EXPECT_LT(g_largest.load(), size_t{128} * 1024) << "N " << n;
+  }
+}
+
+}  // namespace
+}  // namespace rangepose
