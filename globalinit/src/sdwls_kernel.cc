@@ -12,6 +12,7 @@
 #define Eigen rangepose_kernel_eigen
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 #include "sdwls_template.inc"
 
@@ -151,21 +152,43 @@ bool BuildActionMatrix(const Matrix8d& M, ActionMatrix* action) {
 
 bool SdWlsActionEigen(const double* M, double* eigenvalues_re,
                       double* eigenvalues_im, double* eigenvectors_re,
-                      double* eigenvectors_im) {
+                      double* eigenvectors_im, double real_tolerance) {
   static_assert(kSdWlsBasisSize == tmpl::kNumBasis, "basis size");
+  constexpr int kN = tmpl::kNumBasis;
   ActionMatrix action;
   if (!BuildActionMatrix(Eigen::Map<const Matrix8d>(M), &action)) return false;
-  Eigen::EigenSolver<ActionMatrix> eigen(action, true);
+  // Eigenvalues only (a real Schur form without its Q); each eigenvector
+  // wanted (|imaginary part| <= real_tolerance) by two steps of inverse
+  // iteration at the real part. A nearly real pair gives a real vector in
+  // the span of its two eigenvectors; the polish that follows absorbs it.
+  Eigen::EigenSolver<ActionMatrix> eigen(action, /*computeEigenvectors=*/false);
   if (eigen.info() != Eigen::Success) return false;
-  const Eigen::Matrix<Complex, tmpl::kNumBasis, tmpl::kNumBasis> vectors =
-      eigen.eigenvectors();  // returned by value
-  for (int k = 0; k < tmpl::kNumBasis; ++k) {
-    eigenvalues_re[k] = eigen.eigenvalues()(k).real();
-    eigenvalues_im[k] = eigen.eigenvalues()(k).imag();
-    for (int i = 0; i < tmpl::kNumBasis; ++i) {
-      eigenvectors_re[k * tmpl::kNumBasis + i] = vectors(i, k).real();
-      eigenvectors_im[k * tmpl::kNumBasis + i] = vectors(i, k).imag();
+  const double norm = action.cwiseAbs().maxCoeff();
+  for (int k = 0; k < kN; ++k) {
+    const Complex lambda = eigen.eigenvalues()(k);
+    eigenvalues_re[k] = lambda.real();
+    eigenvalues_im[k] = lambda.imag();
+    double* re = eigenvectors_re + k * kN;
+    double* im = eigenvectors_im + k * kN;
+    std::fill(im, im + kN, 0.0);
+    // Real solutions have cos(theta) in [-1, 1].
+    if (!(std::abs(lambda.imag()) <= real_tolerance) || lambda.imag() < 0.0 ||
+        !(std::abs(lambda.real()) <= 1.0 + real_tolerance)) {
+      std::fill(re, re + kN, 0.0);
+      continue;
     }
+    ActionMatrix shifted = action;
+    // A shift off the eigenvalue by rounding-size keeps the LU finite.
+    shifted.diagonal().array() -= lambda.real() + 1e-13 * norm;
+    const Eigen::PartialPivLU<ActionMatrix> lu(shifted);
+    Eigen::Matrix<double, kN, 1> x = Eigen::Matrix<double, kN, 1>::Ones();
+    for (int it = 0; it < 2; ++it) {
+      x = lu.solve(x);
+      const double scale = x.cwiseAbs().maxCoeff();
+      if (!(scale > 0.0) || !std::isfinite(scale)) break;
+      x /= scale;
+    }
+    for (int i = 0; i < kN; ++i) re[i] = x(i);
   }
   return true;
 }

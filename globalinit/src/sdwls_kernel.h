@@ -14,12 +14,13 @@ constexpr int kSdWlsBasisSize = 28;
 
 // From the 8 x 8 SD-WLS data matrix M (column-major), builds the elimination
 // template, the 28 x 28 real action matrix of multiplication by cos(theta),
-// and its eigen decomposition: eigenvalues (re, im) and eigenvectors (re, im;
-// column k is eigenvector k, column-major). Returns false on numerical
+// its eigenvalues (re, im), and for those with 0 <= im <= real_tolerance a
+// real eigenvector (re; im is zero; column k for eigenvalue k,
+// column-major; the other columns are zero). Returns false on numerical
 // failure.
 bool SdWlsActionEigen(const double* M, double* eigenvalues_re,
                       double* eigenvalues_im, double* eigenvectors_re,
-                      double* eigenvectors_im);
+                      double* eigenvectors_im, double real_tolerance);
 
 }  // namespace internal
 }  // namespace rangepose

@@ -134,7 +134,7 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
   static_assert(kN == tmpl::kNumBasis, "kernel and template disagree");
   double values_re[kN], values_im[kN], vectors_re[kN * kN], vectors_im[kN * kN];
   if (!internal::SdWlsActionEigen(Ms.data(), values_re, values_im, vectors_re,
-                                  vectors_im)) {
+                                  vectors_im, options.real_root_tolerance)) {
     return -1;
   }
 
@@ -584,14 +584,28 @@ Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
     if (!(curvature > 0.0)) return g0;
     return g0 - (gp - gm) * (gp - gm) / (8.0 * curvature);
   };
+  // A suspect sampled minimum is first re-evaluated at its parabola's
+  // vertex (one exact profile value) before any refinement.
+  auto confirmed = [&](int k, double answer) {
+    if (!(predicted(k) < answer - tolerance(samples[k]))) return false;
+    if (samples[k].cost < answer - tolerance(samples[k])) return true;
+    const double gm = samples[(k + k_count - 1) % k_count].cost;
+    const double g0 = samples[k].cost;
+    const double gp = samples[(k + 1) % k_count].cost;
+    const double curvature = gp - 2.0 * g0 + gm;
+    const double offset =
+        curvature > 0.0 ? std::clamp(0.5 * (gm - gp) / curvature, -1.0, 1.0)
+                        : 0.0;
+    const internal::ProfilePoint vertex =
+        internal::MinimizeOverTranslation(Ms, samples[k].theta + offset * step);
+    return vertex.cost < answer - tolerance(vertex);
+  };
   auto check_passes = [&](double answer) {
     return samples[lowest].cost >= answer - tolerance(samples[lowest]);
   };
   double answer = answer_cost();
   bool suspect = !check_passes(answer);
-  for (int k = 0; k < k_count && !suspect; ++k) {
-    suspect = predicted(k) < answer - tolerance(samples[k]);
-  }
+  for (int k = 0; k < k_count && !suspect; ++k) suspect = confirmed(k, answer);
   if (!suspect) return Status::Ok();
 
   if (options.repair) {
@@ -605,12 +619,11 @@ Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
     for (int round = 0; round < kMaxRepairs; ++round) {
       int best = -1;
       for (int k = 0; k < k_count; ++k) {
-        const double c = predicted(k);
-        if (!(c < answer - tolerance(samples[k]))) continue;
         if (std::find(picked, picked + num_picked, k) != picked + num_picked) {
           continue;
         }
-        if (best < 0 || c < predicted(best)) best = k;
+        if (!confirmed(k, answer)) continue;
+        if (best < 0 || predicted(k) < predicted(best)) best = k;
       }
       if (best < 0) break;
       picked[num_picked++] = best;

@@ -52,10 +52,10 @@ TEST(AllocationTest, KernelMakesNoHeapAllocation) {
   M /= M.cwiseAbs().maxCoeff();
   constexpr int kN = internal::kSdWlsBasisSize;
   double re[kN], im[kN], vre[kN * kN], vim[kN * kN];
-  ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim));
+  ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim, 5e-2));
   const Counter counter;
   for (int k = 0; k < 10; ++k) {
-    ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim));
+    ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim, 5e-2));
   }
   EXPECT_EQ(counter.count(), 0);
 }
