@@ -7,6 +7,10 @@
 #   3. build/bin/rangepose on examples/data/two_robots.json (must succeed),
 #   4. build/bin/rangepose_bench once with a tiny minimum time,
 #   5. clang-format --dry-run -Werror on every *.h and *.cc,
+#   5b. the portable SD-WLS kernel: the globalinit tests built with
+#      -DRANGEPOSE_AVX2=OFF -DRANGEPOSE_KERNEL_DISPATCH=OFF (baseline x86-64
+#      code only) in their own build directory, run under
+#      `qemu-x86_64 -cpu Westmere` when qemu is installed,
 #   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
 #      scripts/run_sanitized_tests.sh (ctest under ASan + UBSan, its own
 #      build directory) and scripts/run_fuzz.sh (FUZZ_SECONDS, default 60).
@@ -135,7 +139,25 @@ run_format() {
   return 1
 }
 
+run_portable_kernel() {
+  local dir="$work/portable-build" t runner=()
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE="$BUILD_TYPE" \
+    -DRANGEPOSE_BUILD_TESTS=ON -DRANGEPOSE_BUILD_EXAMPLES=OFF \
+    -DRANGEPOSE_BUILD_BENCHMARKS=OFF -DRANGEPOSE_AVX2=OFF \
+    -DRANGEPOSE_KERNEL_DISPATCH=OFF >"$work/portable-configure.log" ||
+    { cat "$work/portable-configure.log"; return 1; }
+  cmake --build "$dir" -j "$JOBS" --target sdwls_solver_test \
+    sdwls_brute_force_test sdwls_allocation_test || return 1
+  if command -v qemu-x86_64 >/dev/null 2>&1; then
+    runner=(qemu-x86_64 -cpu Westmere)
+  fi
+  for t in sdwls_solver_test sdwls_brute_force_test sdwls_allocation_test; do
+    RANGEPOSE_TEST_SCALE=0.2 "${runner[@]}" "$dir/bin/$t" || return 1
+  done
+}
+
 stage ctest run_ctest
+stage portable-kernel run_portable_kernel
 stage consumer run_consumer
 example=examples/data/two_robots.json
 if [ -f "$example" ]; then
