@@ -21,20 +21,9 @@ endif()
 option(RANGEPOSE_BUILD_TESTS "Build the GoogleTest suite" ${_rangepose_top})
 option(RANGEPOSE_BUILD_EXAMPLES "Build examples and the rangepose CLI" ${_rangepose_top})
 option(RANGEPOSE_BUILD_BENCHMARKS "Build rangepose_bench" ${_rangepose_top})
-# AVX2 + FMA make the SD-WLS kernel (globalinit/src/sdwls_kernel.cc) about
-# 2x faster. On by default when the compiler and the build machine's CPU
-# support them; only that translation unit is compiled with them. Turn it off
-# for binaries that must run on x86 CPUs without AVX2.
-include(CheckCXXSourceRuns)
-set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
-check_cxx_source_runs("
-  int main() {
-    __builtin_cpu_init();
-    return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1;
-  }" RANGEPOSE_HOST_HAS_AVX2)
-unset(CMAKE_REQUIRED_FLAGS)
-option(RANGEPOSE_AVX2 "Compile the SD-WLS kernel with -mavx2 -mfma"
-       ${RANGEPOSE_HOST_HAS_AVX2})
+# The SD-WLS kernel picks its AVX2 or baseline elimination at run time
+# (RANGEPOSE_KERNEL_DISPATCH, globalinit/CMakeLists.txt): no option needs the
+# build machine's CPU, and one binary runs on any x86-64 (and ARM) CPU.
 option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

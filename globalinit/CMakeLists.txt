@@ -16,19 +16,17 @@ target_include_directories(rangepose_globalinit PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rangepose_globalinit PUBLIC rangepose::core)
 target_compile_features(rangepose_globalinit PUBLIC cxx_std_17)
-# The SD-WLS kernel is its own object library: with RANGEPOSE_AVX2 only it is
-# compiled with -mavx2 -mfma (it carries a private copy of Eigen, see
-# src/sdwls_kernel.h), so nothing changes for code that links rangepose.
+# The SD-WLS kernel is its own object library (the fuzz build instruments it
+# by name). Plain Eigen, default flags; its elimination loop is compiled for
+# AVX2 and baseline and picked at run time (RANGEPOSE_KERNEL_DISPATCH).
 add_library(rangepose_sdwls_kernel OBJECT src/sdwls_kernel.cc)
 target_link_libraries(rangepose_sdwls_kernel PRIVATE Eigen3::Eigen)
 target_compile_features(rangepose_sdwls_kernel PRIVATE cxx_std_17)
-if(RANGEPOSE_AVX2)
-  target_compile_options(rangepose_sdwls_kernel PRIVATE -mavx2 -mfma)
-endif()
 target_sources(rangepose_globalinit PRIVATE
   $<TARGET_OBJECTS:rangepose_sdwls_kernel>)
 # Run-time dispatch of the template elimination (GCC, x86-64): compiled for
-# Haswell (AVX2, FMA) and for the baseline, chosen by the CPU at load time.
+# Haswell (AVX2, FMA) and for the baseline, chosen by the CPU at load time
+# (an ifunc). OFF builds the baseline only (the CI's portable check).
 option(RANGEPOSE_KERNEL_DISPATCH
        "Compile the SD-WLS elimination for AVX2 and baseline, picked at run time"
        ON)

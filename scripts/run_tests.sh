@@ -8,8 +8,8 @@
 #   4. build/bin/rangepose_bench once with a tiny minimum time,
 #   5. clang-format --dry-run -Werror on every *.h and *.cc,
 #   5b. the portable SD-WLS kernel: the globalinit tests built with
-#      -DRANGEPOSE_AVX2=OFF -DRANGEPOSE_KERNEL_DISPATCH=OFF (baseline x86-64
-#      code only) in their own build directory, run under
+#      -DRANGEPOSE_KERNEL_DISPATCH=OFF (baseline x86-64 code only, no AVX2
+#      clone) in their own build directory, run under
 #      `qemu-x86_64 -cpu Westmere` when qemu is installed,
 #   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
 #      scripts/run_sanitized_tests.sh (ctest under ASan + UBSan, its own
@@ -143,8 +143,8 @@ run_portable_kernel() {
   local dir="$work/portable-build" t runner=()
   cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE="$BUILD_TYPE" \
     -DRANGEPOSE_BUILD_TESTS=ON -DRANGEPOSE_BUILD_EXAMPLES=OFF \
-    -DRANGEPOSE_BUILD_BENCHMARKS=OFF -DRANGEPOSE_AVX2=OFF \
-    -DRANGEPOSE_KERNEL_DISPATCH=OFF >"$work/portable-configure.log" ||
+    -DRANGEPOSE_BUILD_BENCHMARKS=OFF -DRANGEPOSE_KERNEL_DISPATCH=OFF \
+    >"$work/portable-configure.log" ||
     { cat "$work/portable-configure.log"; return 1; }
   cmake --build "$dir" -j "$JOBS" --target sdwls_solver_test \
     sdwls_brute_force_test sdwls_allocation_test || return 1

@@ -2,17 +2,11 @@
 // 28 x 28 eigenproblem (see sdwls_kernel.h).
 #include "sdwls_kernel.h"
 
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <complex>
-
-// A private copy of Eigen: every Eigen symbol of this translation unit lives
-// in namespace rangepose_kernel_eigen, so compiling it with other flags (AVX2)
-// cannot clash with Eigen code elsewhere in the program (One Definition Rule).
-#define Eigen rangepose_kernel_eigen
-#include <Eigen/Core>
-#include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 
 #include "sdwls_template.inc"
 
@@ -157,38 +151,25 @@ bool SdWlsActionEigen(const double* M, double* eigenvalues_re,
   constexpr int kN = tmpl::kNumBasis;
   ActionMatrix action;
   if (!BuildActionMatrix(Eigen::Map<const Matrix8d>(M), &action)) return false;
-  // Eigenvalues only (a real Schur form without its Q); each eigenvector
-  // wanted (|imaginary part| <= real_tolerance) by two steps of inverse
-  // iteration at the real part. A nearly real pair gives a real vector in
-  // the span of its two eigenvectors; the polish that follows absorbs it.
-  Eigen::EigenSolver<ActionMatrix> eigen(action, /*computeEigenvectors=*/false);
+  // The full decomposition: eigenvalues only plus inverse iteration lost a
+  // saddle of nearly equal eigenvalues (StationarityTest) and, with the
+  // fallback that fixes it, cost more (docs/sdwls_template.md, "Roots").
+  Eigen::EigenSolver<ActionMatrix> eigen(action, /*computeEigenvectors=*/true);
   if (eigen.info() != Eigen::Success) return false;
-  const double norm = action.cwiseAbs().maxCoeff();
+  const Eigen::Matrix<Complex, kN, kN> vectors = eigen.eigenvectors();
   for (int k = 0; k < kN; ++k) {
     const Complex lambda = eigen.eigenvalues()(k);
     eigenvalues_re[k] = lambda.real();
     eigenvalues_im[k] = lambda.imag();
-    double* re = eigenvectors_re + k * kN;
-    double* im = eigenvectors_im + k * kN;
-    std::fill(im, im + kN, 0.0);
-    // Real solutions have cos(theta) in [-1, 1].
-    if (!(std::abs(lambda.imag()) <= real_tolerance) || lambda.imag() < 0.0 ||
-        !(std::abs(lambda.real()) <= 1.0 + real_tolerance)) {
-      std::fill(re, re + kN, 0.0);
-      continue;
+    // Only the candidates of a real solution are used (cos(theta) real and
+    // in [-1, 1], one of each conjugate pair).
+    const bool wanted = std::abs(lambda.imag()) <= real_tolerance &&
+                        lambda.imag() >= 0.0 &&
+                        std::abs(lambda.real()) <= 1.0 + real_tolerance;
+    for (int i = 0; i < kN; ++i) {
+      eigenvectors_re[k * kN + i] = wanted ? vectors(i, k).real() : 0.0;
+      eigenvectors_im[k * kN + i] = wanted ? vectors(i, k).imag() : 0.0;
     }
-    ActionMatrix shifted = action;
-    // A shift off the eigenvalue by rounding-size keeps the LU finite.
-    shifted.diagonal().array() -= lambda.real() + 1e-13 * norm;
-    const Eigen::PartialPivLU<ActionMatrix> lu(shifted);
-    Eigen::Matrix<double, kN, 1> x = Eigen::Matrix<double, kN, 1>::Ones();
-    for (int it = 0; it < 2; ++it) {
-      x = lu.solve(x);
-      const double scale = x.cwiseAbs().maxCoeff();
-      if (!(scale > 0.0) || !std::isfinite(scale)) break;
-      x /= scale;
-    }
-    for (int i = 0; i < kN; ++i) re[i] = x(i);
   }
   return true;
 }
