@@ -10,7 +10,9 @@
 #include <string>
 
 #include "rangepose/core/validation.h"
+#include "rangepose/globalinit/three_range_solver.h"
 #include "sdwls_kernel.h"
+#include "sdwls_profile.h"
 #include "sdwls_template.inc"
 #include "squared_residual_covariance.h"
 
@@ -19,6 +21,9 @@ namespace {
 
 namespace tmpl = internal::sdwls_template;
 
+// sigma_i >= this times the median sigma in the data matrix M (not in the
+// residual polish); see Solve.
+constexpr double kRelativeSigmaFloor = 1e-3;
 // Roots kept after polishing on M, before the residual-based polish.
 constexpr double kLooseAcceptTolerance = 1e-4;
 using Complex = std::complex<double>;
@@ -82,6 +87,9 @@ bool SdWlsOptions::IsValid(std::string* error) const {
   if (!(duplicate_tolerance > 0.0 && duplicate_tolerance < 1.0)) {
     return fail("duplicate_tolerance must be in (0, 1)");
   }
+  if (check_headings < 0 || check_headings > 100000) {
+    return fail("check_headings must be in [0, 100000]");
+  }
   return true;
 }
 
@@ -126,7 +134,7 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
   static_assert(kN == tmpl::kNumBasis, "kernel and template disagree");
   double values_re[kN], values_im[kN], vectors_re[kN * kN], vectors_im[kN * kN];
   if (!internal::SdWlsActionEigen(Ms.data(), values_re, values_im, vectors_re,
-                                  vectors_im)) {
+                                  vectors_im, options.real_root_tolerance)) {
     return -1;
   }
 
@@ -528,6 +536,136 @@ Status ResidualCovariance(const std::vector<RangeMeasurement>& measurements,
   return Status::Ok();
 }
 
+// The self-check (docs/sdwls_template.md, "Self-check"). The heading profile
+// g(theta) = min_p F of (13) (on the lifted form M, exact per heading) is
+// sampled at K headings; with the answer's heading theta*, a sample with
+// g < g(theta*) - tol proves the root set lost the global minimum. Then the
+// lowest sampled minima are refined (golden section on g, Newton on the
+// residuals) and merged into `points`. Returns a failure when the check
+// still fails afterwards (or repair is off).
+Status SelfCheck(const Matrix8d& M, const ResidualModel& model,
+                 const SdWlsOptions& options, double relative_tolerance,
+                 std::vector<SdWlsStationaryPoint>* points, bool* repaired) {
+  const double scale = M.cwiseAbs().maxCoeff();
+  const Matrix8d Ms = M / scale;
+  const int k_count = options.check_headings;
+  const double step = 2.0 * M_PI / k_count;
+  // Samples on a fixed grid (an answer's own heading needs no sample).
+  constexpr int kMaxStackSamples = 256;
+  internal::ProfilePoint stack_samples[kMaxStackSamples];
+  std::vector<internal::ProfilePoint> heap_samples;
+  internal::ProfilePoint* samples = stack_samples;
+  if (k_count > kMaxStackSamples) {
+    heap_samples.resize(k_count);
+    samples = heap_samples.data();
+  }
+  int lowest = 0;
+  for (int k = 0; k < k_count; ++k) {
+    samples[k] = internal::MinimizeOverTranslation(Ms, -M_PI + k * step);
+    if (samples[k].cost < samples[lowest].cost) lowest = k;
+  }
+  auto tolerance = [relative_tolerance](const internal::ProfilePoint& at) {
+    const double r = 1.0 + at.p.squaredNorm();
+    return relative_tolerance * std::abs(at.cost) + 1e-13 * r * r;
+  };
+  // (13) on the lifted form at the answer, as the samples are.
+  auto answer_cost = [&]() {
+    return points->empty() ? std::numeric_limits<double>::infinity()
+                           : SdWlsCost(Ms, points->front().pose);
+  };
+  // A sampled local minimum k predicts the profile's minimum near it by the
+  // parabola through samples k - 1, k, k + 1 (never above g_k).
+  auto predicted = [&](int k) {
+    const double gm = samples[(k + k_count - 1) % k_count].cost;
+    const double g0 = samples[k].cost;
+    const double gp = samples[(k + 1) % k_count].cost;
+    if (g0 > gm || g0 > gp) return std::numeric_limits<double>::infinity();
+    const double curvature = gp - 2.0 * g0 + gm;
+    if (!(curvature > 0.0)) return g0;
+    return g0 - (gp - gm) * (gp - gm) / (8.0 * curvature);
+  };
+  // A suspect sampled minimum is first re-evaluated at its parabola's
+  // vertex (one exact profile value) before any refinement.
+  auto confirmed = [&](int k, double answer) {
+    if (!(predicted(k) < answer - tolerance(samples[k]))) return false;
+    if (samples[k].cost < answer - tolerance(samples[k])) return true;
+    const double gm = samples[(k + k_count - 1) % k_count].cost;
+    const double g0 = samples[k].cost;
+    const double gp = samples[(k + 1) % k_count].cost;
+    const double curvature = gp - 2.0 * g0 + gm;
+    const double offset =
+        curvature > 0.0 ? std::clamp(0.5 * (gm - gp) / curvature, -1.0, 1.0)
+                        : 0.0;
+    const internal::ProfilePoint vertex =
+        internal::MinimizeOverTranslation(Ms, samples[k].theta + offset * step);
+    return vertex.cost < answer - tolerance(vertex);
+  };
+  auto check_passes = [&](double answer) {
+    return samples[lowest].cost >= answer - tolerance(samples[lowest]);
+  };
+  double answer = answer_cost();
+  bool suspect = !check_passes(answer);
+  for (int k = 0; k < k_count && !suspect; ++k) suspect = confirmed(k, answer);
+  if (!suspect) return Status::Ok();
+
+  if (options.repair) {
+    const Pose2 before = points->empty() ? Pose2() : points->front().pose;
+    const bool had_answer = !points->empty();
+    // Discrete local minima of the sampled profile below the answer, lowest
+    // first; the first few are refined.
+    constexpr int kMaxRepairs = 3;
+    int picked[kMaxRepairs];
+    int num_picked = 0;
+    for (int round = 0; round < kMaxRepairs; ++round) {
+      int best = -1;
+      for (int k = 0; k < k_count; ++k) {
+        if (std::find(picked, picked + num_picked, k) != picked + num_picked) {
+          continue;
+        }
+        if (!confirmed(k, answer)) continue;
+        if (best < 0 || predicted(k) < predicted(best)) best = k;
+      }
+      if (best < 0) break;
+      picked[num_picked++] = best;
+    }
+    for (int j = 0; j < num_picked; ++j) {
+      const double theta = samples[picked[j]].theta;
+      const internal::ProfilePoint refined =
+          internal::RefineProfileMinimum(Ms, theta - step, theta + step, 40);
+      SdWlsStationaryPoint point;
+      point.pose =
+          Pose2{refined.p.x(), refined.p.y(), WrapAngle(refined.theta)};
+      point.pose = Polish(Ms, point.pose, options.max_polish_iterations);
+      model.Refine(options.max_polish_iterations, &point);
+      if (!(point.polynomial_residual < options.stationary_tolerance)) continue;
+      MergeStationaryPoint(point, options.duplicate_tolerance, points);
+    }
+    SortByCost(points);
+    answer = answer_cost();
+    if (check_passes(answer)) {
+      const Pose2& now = points->front().pose;
+      *repaired =
+          !had_answer ||
+          std::hypot(now.x - before.x, now.y - before.y) +
+                  std::abs(WrapAngle(now.theta - before.theta)) >
+              options.duplicate_tolerance * (1.0 + now.translation().norm());
+      return Status::Ok();
+    }
+  }
+  const internal::ProfilePoint& low = samples[lowest];
+  std::string message =
+      "SD-WLS self-check: the heading profile of (13) at theta = " +
+      std::to_string(low.theta) + " rad is below the best stationary point " +
+      "found; the root set of the action matrix is incomplete";
+  message +=
+      options.repair ? " and the repair did not converge" : " (repair is off)";
+  return Status::SolverFailure(message);
+}
+
+constexpr char kSingularTemplateMessage[] =
+    "the SD-WLS elimination template is numerically singular; the motion "
+    "may be degenerate (e.g. the robots move in rigid formation)";
+
 SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                   const Eigen::MatrixXd* range_covariance,
                   const SdWlsOptions& options,
@@ -569,8 +707,23 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                          normalization.length, &covariance);
   if (!result.status.ok()) return result;
   Matrix8d M;
+  bool sigma_floored = false;
   if (covariance.is_diagonal()) {
-    M = SdWlsDataMatrix(normalized);
+    // A relative sigma floor for M only: weights spanning more than 1e6
+    // would leave the other rows below M's rounding (one sigma = 1e-12 among
+    // 0.05 spans 2.5e21). The residual polish below uses the true weights.
+    std::vector<double> sigmas(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) sigmas[i] = normalized[i].sigma;
+    std::nth_element(sigmas.begin(), sigmas.begin() + n / 2, sigmas.end());
+    const double floor = kRelativeSigmaFloor * sigmas[n / 2];
+    if (*std::min_element(sigmas.begin(), sigmas.end()) < floor) {
+      sigma_floored = true;
+      std::vector<RangeMeasurement> floored(normalized);
+      for (RangeMeasurement& m : floored) m.sigma = std::max(m.sigma, floor);
+      M = SdWlsDataMatrix(floored);
+    } else {
+      M = SdWlsDataMatrix(normalized);
+    }
   } else {
     // M = A^T S^-1 A through the whitened rows [a_i; b_i] (eq. 13).
     Eigen::MatrixXd rows(n, 8);
@@ -589,11 +742,31 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   std::vector<SdWlsStationaryPoint> candidates;
   result.num_complex_solutions = StationaryPointsOfDataMatrix(
       M, options, kLooseAcceptTolerance, &candidates);
-  if (result.num_complex_solutions < 0) {
-    result.status = Status::SolverFailure(
-        "the SD-WLS elimination template is numerically singular; the "
-        "motion may be degenerate (e.g. the robots move in rigid formation)");
+  const bool singular_template = result.num_complex_solutions < 0;
+  if (singular_template && options.check_headings == 0) {
+    result.status = Status::SolverFailure(kSingularTemplateMessage);
     return result;
+  }
+  if (n == 3) {
+    // The minimal problem: its exact solutions (three_range_solver.h) are
+    // the zero-cost minima of (13), found also where the action matrix
+    // loses them (far field). z'_i = d_i^2 there (eq. 21).
+    std::vector<RangeMeasurement> exact(normalized);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      exact[i].range = std::sqrt(std::max(
+          SquaredRangeMeasurement(normalized[i].range, variances(i)), 0.0));
+    }
+    std::vector<Pose2> poses;
+    if (SolveThreeRanges(exact[0], exact[1], exact[2], &poses).ok()) {
+      for (const Pose2& pose : poses) {
+        SdWlsStationaryPoint point;
+        point.pose = pose;
+        candidates.push_back(point);
+      }
+    }
+  }
+  if (options.root_set_hook_for_testing != nullptr) {
+    options.root_set_hook_for_testing(&candidates);
   }
   const ResidualModel model(normalized, variances, covariance);
   for (SdWlsStationaryPoint& point : candidates) {
@@ -603,10 +776,24 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
                          &result.stationary_points);
   }
   SortByCost(&result.stationary_points);
+  if (options.check_headings > 0) {
+    // With the floor, M's minimum is near, not at, the true one.
+    result.status = SelfCheck(M, model, options, sigma_floored ? 1e-4 : 1e-8,
+                              &result.stationary_points, &result.repaired);
+    // An empty root set keeps the messages below.
+    if (!result.status.ok() && !result.stationary_points.empty()) {
+      return result;
+    }
+    result.status = Status::Ok();
+  }
   for (SdWlsStationaryPoint& point : result.stationary_points) {
     point.pose = normalization.Unapply(point.pose);
   }
   result.num_real_solutions = static_cast<int>(result.stationary_points.size());
+  if (result.stationary_points.empty() && singular_template) {
+    result.status = Status::SolverFailure(kSingularTemplateMessage);
+    return result;
+  }
   if (result.stationary_points.empty()) {
     result.status = Status::SolverFailure(
         "no real stationary point of the SD-WLS cost was found to full "
