@@ -6,6 +6,7 @@
 #include <exception>
 #include <new>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rangepose/cost_functions/odometry_residual.h"
@@ -35,7 +36,8 @@ Status ToEstimationProblemImpl(const Problem& problem, EstimationProblem* out) {
         " entries for " + std::to_string(n) + " measurements");
   }
   out->measurements = problem.measurements;
-  out->has_range_covariance = problem.has_range_covariance;
+  out->range_covariance.reset();
+  out->odometry.reset();
   if (problem.has_range_covariance) {
     out->range_covariance = problem.range_covariance;
   }
@@ -48,7 +50,7 @@ Status ToEstimationProblemImpl(const Problem& problem, EstimationProblem* out) {
                           "\"pose2\", and every one after the first "
                           "\"odom1_cov\" and \"odom2_cov\" (or give no "
                           "odomK_cov at all to treat the positions as exact)";
-  OdometryData& odo = out->odometry;
+  OdometryData odo;
   for (std::size_t i = 0; i < n; ++i) {
     const MeasurementOdometry& m = problem.odometry[i];
     if (!m.has_pose1)
@@ -76,7 +78,7 @@ Status ToEstimationProblemImpl(const Problem& problem, EstimationProblem* out) {
           .push_back(cov);
     }
   }
-  out->has_odometry = true;
+  out->odometry = std::move(odo);
   return Status::Ok();
 }
 

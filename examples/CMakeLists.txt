@@ -5,13 +5,12 @@
 # testing/ (rangepose::testing: the two-robot simulator and the random
 # instances, shared with the tests and the benchmarks) before this directory.
 
-if(TARGET rangepose_testing)
-  # A user's own ceres::Problem with two pose chains, rangepose's SD-WLS seed
-  # and range factors, and the relative pose's marginal covariance.
-  add_executable(embed_in_slam_backend embed_in_slam_backend.cc)
-  target_link_libraries(embed_in_slam_backend PRIVATE
-    rangepose::testing rangepose_example_flags rangepose::solvers gflags)
-endif()
+# A user's own ceres::Problem with two pose chains, rangepose's seed and
+# range factors, and the relative pose's marginal covariance. Uses only the
+# installed headers: tests/consumer builds the same file against an
+# installed package.
+add_executable(embed_in_slam_backend embed_in_slam_backend.cc)
+target_link_libraries(embed_in_slam_backend PRIVATE rangepose::rangepose)
 include(${CMAKE_CURRENT_SOURCE_DIR}/monte_carlo.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/mrclam.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/upf_rpe.cmake)

@@ -5,21 +5,20 @@
 // consecutive ones). When the two robots meet and range to each other,
 // rangepose
 //   1. seeds the relative pose of robot 2's frame in robot 1's frame with its
-//      globally optimal SD-WLS initializer (or the whole rangepose::Estimate
-//      pipeline), because the joint cost has local minima, and
-//   2. adds one range factor per measurement to *your* problem with
-//      rangepose::AddRangeFactors,
+//      globally optimal SD-WLS initializer or the whole rangepose::Estimate
+//      pipeline (the joint cost has local minima), and
+//   2. adds one range factor per range to *your* problem with
+//      rangepose::AddRangeFactors, with Estimate's outlier decision
+//      (RangeFactorsFromEstimate),
 // then Ceres solves everything together: the relative pose and both
 // trajectories. Finally the 3 x 3 marginal covariance of the relative pose
 // is computed with ceres::Covariance and printed with 3-sigma bounds next to
 // the truth.
 //
-// The data come from the two-robot simulator (rangepose/testing): two
-// differential-drive robots with 10 Hz wheel odometry and noisy ranges.
-// The pose chains start from dead reckoning and everything is solved in one
-// batch. That works for up to a few thousand measurements (N = 3000 is 2.5
-// hours of driving); with many hours of odometry drift the batch problem has
-// local minima, and a real backend adds the measurements incrementally.
+// Self-contained: it uses only the installed headers (tests/consumer builds
+// it against an installed package) and simulates its own data: two robots on
+// Lissajous paths, odometry increments with Gaussian noise of a known
+// covariance, Gaussian ranges.
 //
 //   build/bin/embed_in_slam_backend --seed=3 --num_measurements=40
 //   build/bin/embed_in_slam_backend --help
@@ -27,61 +26,97 @@
 // Exit status: 0 ok; 1 a step failed (or, with --check, the truth is outside
 // the 3-sigma bounds); 2 bad command line.
 #include <ceres/ceres.h>
-#include <gflags/gflags.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
 
-#include "example_flags.h"
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
 #include "rangepose/globalinit/odometry.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/solvers/estimator.h"
 #include "rangepose/solvers/slam_factors.h"
-#include "rangepose/testing/two_robot_simulation.h"
-
-DEFINE_uint64(seed, 1, "Seed of the simulation's random number generator.");
-DEFINE_int32(num_measurements, 20,
-             "Number of range measurements N (>= 3), one pose block per "
-             "robot per measurement.");
-DEFINE_double(measurement_interval, 3.0,
-              "Time between measurements, s (the robots drive at 0.3-0.6 "
-              "m/s).");
-DEFINE_double(range_sigma, 0.05, "Range noise standard deviation, m.");
-DEFINE_double(wheel_velocity_sigma, 0.008,
-              "Wheel-velocity noise standard deviation, m/s.");
-DEFINE_string(init, "sdwls",
-              "How rangepose seeds the relative pose: sdwls (SolveSdWls on "
-              "the odometry positions) or estimate (the whole "
-              "rangepose::Estimate pipeline with odometry; its dense "
-              "odometry covariances make it slow for N in the thousands).");
-DEFINE_int32(max_iterations, 500,
-             "Maximum number of Ceres iterations (N = 3000 needs about 130).");
-DEFINE_bool(check, false,
-            "Also exit with status 1 when the truth is outside the 3-sigma "
-            "bounds (used by the test).");
 
 namespace {
 
 constexpr const char* kUsage =
-    R"(a user's own ceres::Problem with two robots' odometry pose chains, plus
-rangepose's range factors and SD-WLS seed for their relative pose.
+    R"(embed_in_slam_backend: a user's own ceres::Problem with two robots'
+odometry pose chains, plus rangepose's range factors and seed for their
+relative pose.
 
 Usage: embed_in_slam_backend [--seed=S] [--num_measurements=N]
-           [--measurement_interval=T] [--range_sigma=M]
-           [--wheel_velocity_sigma=M] [--init=sdwls|estimate] [--check]
+           [--range_sigma=M] [--init=sdwls|estimate] [--max_iterations=K]
+           [--check] [--help]
+
+  --seed=S              random seed of the simulation (default 1)
+  --num_measurements=N  ranges, one pose block per robot each (>= 3,
+                        default 20)
+  --range_sigma=M       range noise standard deviation, m (default 0.05)
+  --init=sdwls|estimate seed: SolveSdWls on the dead-reckoned positions, or
+                        Estimate with the odometry (default sdwls)
+  --max_iterations=K    Ceres iterations (default 500)
+  --check               exit 1 when the truth is outside the 3-sigma bounds
 
 Prints the relative pose of robot 2's odometry frame in robot 1's (x, y,
 theta) with 3-sigma bounds from its marginal covariance, next to the truth.
 Exit status: 0 ok; 1 a step failed (or, with --check, the truth is outside
-the 3-sigma bounds); 2 bad command line.)";
+the 3-sigma bounds); 2 bad command line.
+)";
+
+struct Flags {
+  unsigned long long seed = 1;
+  int num_measurements = 20;
+  double range_sigma = 0.05;
+  std::string init = "sdwls";
+  int max_iterations = 500;
+  bool check = false;
+  bool help = false;
+};
+
+// --name=value flags; false on anything else.
+bool ParseFlags(int argc, char** argv, Flags* flags) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const size_t eq = arg.find('=');
+    const std::string name = arg.substr(0, eq);
+    const std::string value = eq == std::string::npos ? "" : arg.substr(eq + 1);
+    char* end = nullptr;
+    if (name == "--help" || name == "-h") {
+      flags->help = true;
+    } else if (name == "--check" && eq == std::string::npos) {
+      flags->check = true;
+    } else if (name == "--init" && !value.empty()) {
+      flags->init = value;
+    } else if (name == "--seed" && !value.empty()) {
+      flags->seed = std::strtoull(value.c_str(), &end, 10);
+    } else if (name == "--num_measurements" && !value.empty()) {
+      flags->num_measurements =
+          static_cast<int>(std::strtol(value.c_str(), &end, 10));
+    } else if (name == "--max_iterations" && !value.empty()) {
+      flags->max_iterations =
+          static_cast<int>(std::strtol(value.c_str(), &end, 10));
+    } else if (name == "--range_sigma" && !value.empty()) {
+      flags->range_sigma = std::strtod(value.c_str(), &end);
+    } else {
+      std::fprintf(stderr, "embed_in_slam_backend: unknown flag '%s'\n",
+                   arg.c_str());
+      return false;
+    }
+    if (end != nullptr && *end != '\0') {
+      std::fprintf(stderr, "embed_in_slam_backend: bad value in '%s'\n",
+                   arg.c_str());
+      return false;
+    }
+  }
+  return true;
+}
 
 // The user's own pose block layout: [x, y, theta], a robot in its own
 // odometry frame.
@@ -95,6 +130,63 @@ rangepose::Pose2 ToPose(const double* block) {
   return rangepose::Pose2{block[0], block[1], block[2]};
 }
 
+// What a backend has: odometry (dead reckoning and increment covariances)
+// and ranges; plus the truth, to check against.
+struct Simulation {
+  rangepose::Pose2 relative;  // truth: frame {2} in frame {1}
+  std::array<std::vector<rangepose::Pose2>, 2> truth;     // each in its frame
+  std::array<std::vector<rangepose::Pose2>, 2> odometry;  // dead reckoning
+  std::array<std::vector<Eigen::Matrix3d>, 2> increment_covariances;
+  std::vector<double> ranges;
+};
+
+// A Lissajous path in the robot's own frame, heading along the path, first
+// pose at the origin.
+std::vector<rangepose::Pose2> Path(int n, double a, double b, double phase) {
+  std::vector<rangepose::Pose2> path;
+  for (int k = 0; k < n; ++k) {
+    const double t = 0.35 * k;
+    const double x = 4.0 * std::sin(a * t + phase), y = 3.0 * std::sin(b * t);
+    const double dx = 4.0 * a * std::cos(a * t + phase),
+                 dy = 3.0 * b * std::cos(b * t);
+    path.push_back(rangepose::Pose2{x, y, std::atan2(dy, dx)});
+  }
+  const rangepose::Pose2 first_inverse = path[0].Inverse();
+  for (rangepose::Pose2& p : path) p = first_inverse.Compose(p);
+  return path;
+}
+
+Simulation Simulate(int n, double range_sigma, unsigned long long seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Simulation sim;
+  sim.relative = rangepose::Pose2{2.5, -1.5, 0.8};
+  sim.truth[0] = Path(n, 0.9, 1.3, 0.3);
+  sim.truth[1] = Path(n, 1.1, 0.7, 1.1);
+  const Eigen::Vector3d sd(0.01, 0.01, 0.003);  // per increment
+  const Eigen::Matrix3d covariance = sd.array().square().matrix().asDiagonal();
+  for (int r = 0; r < 2; ++r) {
+    sim.odometry[r].push_back(sim.truth[r][0]);
+    for (int k = 1; k < n; ++k) {
+      const rangepose::Pose2 d =
+          rangepose::Between(sim.truth[r][k - 1], sim.truth[r][k]);
+      const rangepose::Pose2 noisy{d.x + sd(0) * normal(rng),
+                                   d.y + sd(1) * normal(rng),
+                                   d.theta + sd(2) * normal(rng)};
+      sim.odometry[r].push_back(sim.odometry[r].back().Compose(noisy));
+      sim.increment_covariances[r].push_back(covariance);
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    const double distance =
+        (sim.relative.Transform(sim.truth[1][k].translation()) -
+         sim.truth[0][k].translation())
+            .norm();
+    sim.ranges.push_back(distance + range_sigma * normal(rng));
+  }
+  return sim;
+}
+
 // RMS position error of a pose chain against the truth.
 double RmsPositionError(const std::vector<PoseBlock>& blocks,
                         const std::vector<rangepose::Pose2>& truth) {
@@ -106,102 +198,40 @@ double RmsPositionError(const std::vector<PoseBlock>& blocks,
   return std::sqrt(sum / static_cast<double>(blocks.size()));
 }
 
-// Seeds the relative pose with rangepose (pass 1 of the paper: the global
-// minimum of the SD-WLS cost; or the whole pipeline).
-bool SeedRelativePose(const rangepose::EstimationProblem& input,
-                      rangepose::Pose2* seed) {
-  if (FLAGS_init == "sdwls") {
-    const rangepose::SdWlsResult r = rangepose::SolveSdWls(input.measurements);
-    if (!r.status.ok()) {
-      std::fprintf(stderr, "SolveSdWls failed: %s\n",
-                   r.status.ToString().c_str());
-      return false;
-    }
-    *seed = r.pose;
-    std::printf(
-        "rangepose seed (SD-WLS global minimum of %zu real stationary "
-        "points): x %.4f  y %.4f  theta %.4f  cost %.4g\n",
-        r.stationary_points.size(), seed->x, seed->y, seed->theta, r.cost);
-    return true;
+int Run(const Flags& flags) {
+  if (flags.num_measurements < 3 || flags.max_iterations < 1 ||
+      !(flags.range_sigma > 0.0) ||
+      (flags.init != "sdwls" && flags.init != "estimate")) {
+    std::fprintf(stderr,
+                 "need --num_measurements >= 3, --max_iterations >= 1, "
+                 "--range_sigma > 0, --init=sdwls|estimate\n");
+    return 2;
   }
-  rangepose::EstimatorOptions options;
-  options.compute_covariance = false;  // ceres::Covariance does it below
-  const rangepose::EstimateResult r = rangepose::Estimate(input, options);
-  if (!r.status.ok()) {
-    std::fprintf(stderr, "Estimate failed: %s\n", r.status.ToString().c_str());
-    return false;
-  }
-  *seed = r.pose;
+  const Simulation sim =
+      Simulate(flags.num_measurements, flags.range_sigma, flags.seed);
+  const size_t n = sim.ranges.size();
   std::printf(
-      "rangepose seed (Estimate, %zu stages): x %.4f  y %.4f  theta %.4f\n",
-      r.stages.size(), seed->x, seed->y, seed->theta);
-  return true;
-}
-
-int Run() {
-  if (FLAGS_num_measurements < 3) {
-    std::fprintf(stderr, "--num_measurements must be >= 3\n");
-    return 2;
-  }
-  if (FLAGS_max_iterations < 1) {
-    std::fprintf(stderr, "--max_iterations must be >= 1\n");
-    return 2;
-  }
-  if (FLAGS_init != "sdwls" && FLAGS_init != "estimate") {
-    std::fprintf(stderr, "--init must be sdwls or estimate\n");
-    return 2;
-  }
-
-  // --- Simulated data: two robots' odometry and their ranges. ---
-  rangepose::sim::TwoRobotSimulationOptions sim_options;
-  sim_options.num_measurements = FLAGS_num_measurements;
-  sim_options.measurement_interval = FLAGS_measurement_interval;
-  sim_options.range_sigma = FLAGS_range_sigma;
-  sim_options.wheel_velocity_sigma = FLAGS_wheel_velocity_sigma;
-  sim_options.record_trajectories = false;
-  std::mt19937_64 rng(FLAGS_seed);
-  rangepose::sim::TwoRobotSimulation sim;
-  const rangepose::Status sim_status =
-      rangepose::sim::SimulateTwoRobots(sim_options, &rng, &sim);
-  if (!sim_status.ok()) {
-    std::fprintf(stderr, "simulation: %s\n", sim_status.ToString().c_str());
-    return 2;
-  }
-  const rangepose::EstimationProblem& input = sim.problem;
-  const rangepose::OdometryData& odometry = input.odometry;
-  const size_t n = input.measurements.size();
-  std::printf(
-      "embed_in_slam_backend: seed %llu, N = %zu range measurements %.1f s "
-      "apart, range sigma %.3f m, wheel-velocity sigma %.4f m/s\n",
-      static_cast<unsigned long long>(FLAGS_seed), n,
-      sim.measurement_times.size() > 1 ? sim.measurement_times[1] : 0.0,
-      sim_options.range_sigma, sim_options.wheel_velocity_sigma);
+      "embed_in_slam_backend: seed %llu, N = %zu ranges, range sigma %.3f "
+      "m\n",
+      flags.seed, n, flags.range_sigma);
 
   // --- The user's SLAM backend: two pose chains from odometry. ---
   // The parameter blocks are plain arrays owned by the user. Ceres only
   // keeps pointers to them, so they must outlive `problem` (they are
-  // declared before it) and must not move: these vectors are sized once and
-  // never resized afterwards.
+  // declared before it) and must not move: sized once, never resized.
   std::vector<PoseBlock> robot1(n), robot2(n);
-  // The relative pose block, frame {2} in frame {1}: [x, y, phi], set from
-  // rangepose's seed below.
-  double relative_pose[3] = {0.0, 0.0, 0.0};
-  for (size_t k = 0; k < n; ++k) {  // initial values: dead reckoning
-    robot1[k] = ToBlock(odometry.chains[0].poses[k]);
-    robot2[k] = ToBlock(odometry.chains[1].poses[k]);
+  double relative_pose[3] = {0.0, 0.0, 0.0};  // [x, y, phi], {2} in {1}
+  for (size_t k = 0; k < n; ++k) {            // initial values: dead reckoning
+    robot1[k] = ToBlock(sim.odometry[0][k]);
+    robot2[k] = ToBlock(sim.odometry[1][k]);
   }
-  const double rms_before[2] = {
-      RmsPositionError(robot1, sim.robot1_true_poses),
-      RmsPositionError(robot2, sim.robot2_true_poses)};
+  const double rms_before[2] = {RmsPositionError(robot1, sim.truth[0]),
+                                RmsPositionError(robot2, sim.truth[1])};
 
   // Problem::Options defaults to TAKE_OWNERSHIP of cost functions, loss
-  // functions and manifolds: everything allocated with `new` below and
-  // handed to `problem` is deleted by the problem's destructor, exactly
-  // once even when shared (AddRangeFactors relies on this default too).
-  // Parameter blocks are never owned by the problem.
+  // functions and manifolds (AddRangeFactors needs that default).
   ceres::Problem problem;
-  // One manifold instance, shared by every pose block of this problem.
-  ceres::Manifold* pose_manifold = new rangepose::Pose2Manifold;
+  ceres::Manifold* pose_manifold = new rangepose::Pose2Manifold;  // shared
   std::vector<double*> robot1_blocks(n), robot2_blocks(n);
   for (size_t k = 0; k < n; ++k) {
     robot1_blocks[k] = robot1[k].data();
@@ -209,57 +239,101 @@ int Run() {
     problem.AddParameterBlock(robot1_blocks[k], 3, pose_manifold);
     problem.AddParameterBlock(robot2_blocks[k], 3, pose_manifold);
   }
-  // Odometry factors between consecutive poses, with rangepose's public
-  // OdometryResidual: the measured increment a^-1 b and its covariance.
-  int num_odometry_factors = 0;
   for (int r = 0; r < 2; ++r) {
-    const std::vector<rangepose::Pose2>& poses = odometry.chains[r].poses;
-    const std::vector<Eigen::Matrix3d>& covariances =
-        odometry.chains[r].increment_covariances;
     const std::vector<double*>& blocks = r == 0 ? robot1_blocks : robot2_blocks;
     for (size_t k = 1; k < n; ++k) {
-      // Create returns a new cost function that we own until
-      // AddResidualBlock hands it to the problem.
-      ceres::CostFunction* cost = nullptr;
+      ceres::CostFunction* cost = nullptr;  // ours until AddResidualBlock
       const rangepose::Status s = rangepose::OdometryResidual::Create(
-          rangepose::Between(poses[k - 1], poses[k]), covariances[k - 1],
-          &cost);
+          rangepose::Between(sim.odometry[r][k - 1], sim.odometry[r][k]),
+          sim.increment_covariances[r][k - 1], &cost);
       if (!s.ok()) {
-        std::fprintf(stderr, "robot %d odometry factor %zu: %s\n", r + 1, k,
-                     s.ToString().c_str());
-        return 1;  // nothing was created; the problem frees what it owns
+        std::fprintf(stderr, "odometry factor: %s\n", s.ToString().c_str());
+        return 1;
       }
-      problem.AddResidualBlock(cost, /*loss_function=*/nullptr, blocks[k - 1],
-                               blocks[k]);
-      ++num_odometry_factors;
+      problem.AddResidualBlock(cost, nullptr, blocks[k - 1], blocks[k]);
     }
   }
-  // Each robot's first pose defines its odometry frame: hold it constant.
-  // Otherwise the relative pose would be unobservable (gauge freedom).
+  // Each robot's first pose defines its odometry frame (gauge).
   problem.SetParameterBlockConstant(robot1_blocks[0]);
   problem.SetParameterBlockConstant(robot2_blocks[0]);
 
-  // --- rangepose: seed the relative pose and add the range factors. ---
-  rangepose::Pose2 seed;
-  if (!SeedRelativePose(input, &seed)) return 1;
-  relative_pose[0] = seed.x;
-  relative_pose[1] = seed.y;
-  relative_pose[2] = seed.theta;
-  // AddRangeFactors adds the block with a Pose2Manifold (owned by the
-  // problem), one RangeResidual per measurement (owned by the problem), and
-  // uses measurements[i].range and .sigma; u, v come from the pose blocks.
+  // --- rangepose: seed the relative pose, then the range factors. ---
+  // Estimate takes what the backend has: ranges with sigmas, and the
+  // odometry poses (u, v left zero: taken from the poses).
+  rangepose::EstimationProblem input;
+  input.measurements.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    input.measurements[k].range = sim.ranges[k];
+    input.measurements[k].sigma = flags.range_sigma;
+  }
+  rangepose::OdometryData& odometry = input.odometry.emplace();
+  for (int r = 0; r < 2; ++r) {
+    odometry.chains[r].poses = sim.odometry[r];
+    odometry.chains[r].increment_covariances = sim.increment_covariances[r];
+  }
+  std::vector<rangepose::RangeFactor> factors;
+  if (flags.init == "sdwls") {
+    std::vector<rangepose::RangeMeasurement> ms = input.measurements;
+    for (size_t k = 0; k < n; ++k) {
+      ms[k].u = sim.odometry[0][k].translation();
+      ms[k].v = sim.odometry[1][k].translation();
+    }
+    const rangepose::SdWlsResult seed = rangepose::SolveSdWls(ms);
+    if (!seed.status.ok()) {
+      std::fprintf(stderr, "SolveSdWls: %s\n", seed.status.ToString().c_str());
+      return 1;
+    }
+    relative_pose[0] = seed.pose.x;
+    relative_pose[1] = seed.pose.y;
+    relative_pose[2] = seed.pose.theta;
+    for (size_t k = 0; k < n; ++k) {
+      rangepose::RangeFactor f;
+      f.range = sim.ranges[k];
+      f.sigma = flags.range_sigma;
+      f.robot1_pose = robot1_blocks[k];
+      f.robot2_pose = robot2_blocks[k];
+      factors.push_back(f);
+    }
+    std::printf("rangepose seed (SD-WLS): x %.4f  y %.4f  theta %.4f\n",
+                seed.pose.x, seed.pose.y, seed.pose.theta);
+  } else {
+    rangepose::EstimatorOptions options;
+    options.compute_covariance = false;  // ceres::Covariance does it below
+    const rangepose::EstimateResult r = rangepose::Estimate(input, options);
+    if (!r.status.ok()) {
+      std::fprintf(stderr, "Estimate: %s\n", r.status.ToString().c_str());
+      return 1;
+    }
+    relative_pose[0] = r.pose.x;
+    relative_pose[1] = r.pose.y;
+    relative_pose[2] = r.pose.theta;
+    // Estimate's refined chains are a better start than dead reckoning.
+    for (size_t k = 0; k < n && r.refined_chains; ++k) {
+      robot1[k] = ToBlock((*r.refined_chains)[0][k]);
+      robot2[k] = ToBlock((*r.refined_chains)[1][k]);
+    }
+    // The same ranges and loss as Estimate: its outliers get weight 0.
+    const rangepose::Status s = rangepose::RangeFactorsFromEstimate(
+        input, r, robot1_blocks, robot2_blocks, &factors);
+    if (!s.ok()) {
+      std::fprintf(stderr, "RangeFactorsFromEstimate: %s\n",
+                   s.ToString().c_str());
+      return 1;
+    }
+    std::printf(
+        "rangepose seed (Estimate): x %.4f  y %.4f  theta %.4f, %zu "
+        "outliers\n",
+        r.pose.x, r.pose.y, r.pose.theta, r.outliers.size());
+  }
   const rangepose::Status range_status =
-      rangepose::AddRangeFactors(input.measurements, relative_pose,
-                                 robot1_blocks, robot2_blocks, &problem);
+      rangepose::AddRangeFactors(factors, relative_pose, &problem);
   if (!range_status.ok()) {
     std::fprintf(stderr, "AddRangeFactors: %s\n",
                  range_status.ToString().c_str());
     return 1;
   }
-  std::printf(
-      "ceres::Problem: %d parameter blocks (2 constant), %d odometry "
-      "factors, %zu range factors\n",
-      problem.NumParameterBlocks(), num_odometry_factors, n);
+  std::printf("ceres::Problem: %d parameter blocks, %d residual blocks\n",
+              problem.NumParameterBlocks(), problem.NumResidualBlocks());
 
   // --- Ceres solves it all. ---
   ceres::Solver::Options solver_options;
@@ -267,7 +341,7 @@ int Run() {
       solver_options.sparse_linear_algebra_library_type != ceres::NO_SPARSE
           ? ceres::SPARSE_NORMAL_CHOLESKY
           : ceres::DENSE_QR;
-  solver_options.max_num_iterations = FLAGS_max_iterations;
+  solver_options.max_num_iterations = flags.max_iterations;
   solver_options.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
@@ -287,47 +361,38 @@ int Run() {
   if (!covariance.Compute(blocks, &problem) ||
       !covariance.GetCovarianceBlockInTangentSpace(relative_pose, relative_pose,
                                                    sigma.data())) {
-    std::fprintf(stderr,
-                 "ceres::Covariance failed: the relative pose is not "
-                 "determined by these measurements\n");
+    std::fprintf(stderr, "ceres::Covariance failed\n");
     return 1;
   }
 
   // --- Report. ---
   const rangepose::Pose2 estimate = ToPose(relative_pose);
-  const rangepose::Pose2& truth = sim.relative_pose;
+  const rangepose::Pose2& truth = sim.relative;
   const Eigen::Vector3d error(
       estimate.x - truth.x, estimate.y - truth.y,
       rangepose::WrapAngle(estimate.theta - truth.theta));
   const char* names[3] = {"x", "y", "theta"};
-  const char* units[3] = {"m", "m", "rad"};
   const double values[3] = {estimate.x, estimate.y, estimate.theta};
   const double truths[3] = {truth.x, truth.y, truth.theta};
   bool all_inside = true;
-  std::printf(
-      "\nrelative pose, frame {2} in frame {1} (estimate +- 3 sigma, "
-      "truth):\n");
+  std::printf("\nrelative pose, frame {2} in frame {1} (+- 3 sigma, truth):\n");
   for (int i = 0; i < 3; ++i) {
     const double bound = 3.0 * std::sqrt(sigma(i, i));
     const bool inside = std::abs(error(i)) <= bound;
     all_inside = all_inside && inside;
-    std::printf("  %-5s %9.4f +- %.4f %-3s  truth %9.4f  %s\n", names[i],
-                values[i], bound, units[i], truths[i],
-                inside ? "inside" : "OUTSIDE");
+    std::printf("  %-5s %9.4f +- %.4f  truth %9.4f  %s\n", names[i], values[i],
+                bound, truths[i], inside ? "inside" : "OUTSIDE");
   }
-  const double nees = error.dot(sigma.ldlt().solve(error));
+  std::printf("  NEES (chi-square, 3 dof): %.2f\n",
+              error.dot(sigma.ldlt().solve(error)));
   std::printf(
-      "  NEES (squared Mahalanobis error, chi-square with 3 dof, 95%% below "
-      "7.81): %.2f\n",
-      nees);
-  std::printf(
-      "  robot position RMS error vs truth, odometry -> joint solution: "
-      "robot 1 %.4f -> %.4f m, robot 2 %.4f -> %.4f m\n",
-      rms_before[0], RmsPositionError(robot1, sim.robot1_true_poses),
-      rms_before[1], RmsPositionError(robot2, sim.robot2_true_poses));
+      "  position RMS error, odometry -> joint solution: robot 1 %.4f -> "
+      "%.4f m, robot 2 %.4f -> %.4f m\n",
+      rms_before[0], RmsPositionError(robot1, sim.truth[0]), rms_before[1],
+      RmsPositionError(robot2, sim.truth[1]));
   std::printf("truth inside all 3-sigma bounds: %s\n",
               all_inside ? "yes" : "no");
-  if (FLAGS_check && !all_inside) {
+  if (flags.check && !all_inside) {
     std::fprintf(stderr, "--check: the truth is outside the 3-sigma bounds\n");
     return 1;
   }
@@ -337,12 +402,14 @@ int Run() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage(kUsage);
-  bool help = false;
-  if (!rangepose::examples::ParseFlags(argc, argv, __FILE__, &help)) return 2;
-  if (help) {
-    rangepose::examples::PrintHelp("embed_in_slam_backend", kUsage, __FILE__);
+  Flags flags;
+  if (!ParseFlags(argc, argv, &flags)) {
+    std::fputs(kUsage, stderr);
+    return 2;
+  }
+  if (flags.help) {
+    std::fputs(kUsage, stdout);
     return 0;
   }
-  return Run();
+  return Run(flags);
 }

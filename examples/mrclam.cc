@@ -448,14 +448,14 @@ rangepose::EstimationProblem ScenarioProblem(
     p.measurements.push_back(m);
   }
   if (!truth) {
-    p.has_odometry = true;
-    p.odometry.chains[0].poses = anchored.a;
-    p.odometry.chains[1].poses = anchored.b;
+    p.odometry.emplace();
+    p.odometry->chains[0].poses = anchored.a;
+    p.odometry->chains[1].poses = anchored.b;
     const IncrementNoise noise;
     for (size_t k = 1; k < rows.size(); ++k) {
-      p.odometry.chains[0].increment_covariances.push_back(IncrementCovariance(
+      p.odometry->chains[0].increment_covariances.push_back(IncrementCovariance(
           rangepose::Between(anchored.a[k - 1], anchored.a[k]), noise));
-      p.odometry.chains[1].increment_covariances.push_back(IncrementCovariance(
+      p.odometry->chains[1].increment_covariances.push_back(IncrementCovariance(
           rangepose::Between(anchored.b[k - 1], anchored.b[k]), noise));
     }
   }

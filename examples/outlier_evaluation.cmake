@@ -9,3 +9,11 @@ if(TARGET rangepose_testing)
   target_link_libraries(outlier_evaluation PRIVATE
     rangepose::testing rangepose::solvers rangepose_example_flags gflags)
 endif()
+
+# examples/clean_rejection: the outlier stage on clean data (false
+# rejections and how far they move the answer).
+if(TARGET rangepose_testing)
+  add_executable(clean_rejection ${CMAKE_CURRENT_LIST_DIR}/clean_rejection.cc)
+  target_link_libraries(clean_rejection PRIVATE
+    rangepose::testing rangepose::solvers rangepose_example_flags gflags)
+endif()

@@ -210,17 +210,17 @@ rangepose::EstimationProblem FirstMeasurements(
   rangepose::EstimationProblem p;
   p.measurements.assign(full.measurements.begin(),
                         full.measurements.begin() + n);
-  p.has_odometry = full.has_odometry;
-  if (full.has_odometry) {
-    const rangepose::OdometryData& o = full.odometry;
-    p.odometry.chains[0].poses.assign(o.chains[0].poses.begin(),
-                                      o.chains[0].poses.begin() + n);
-    p.odometry.chains[1].poses.assign(o.chains[1].poses.begin(),
-                                      o.chains[1].poses.begin() + n);
-    p.odometry.chains[0].increment_covariances.assign(
+  if (full.odometry) {
+    const rangepose::OdometryData& o = *full.odometry;
+    p.odometry.emplace();
+    p.odometry->chains[0].poses.assign(o.chains[0].poses.begin(),
+                                       o.chains[0].poses.begin() + n);
+    p.odometry->chains[1].poses.assign(o.chains[1].poses.begin(),
+                                       o.chains[1].poses.begin() + n);
+    p.odometry->chains[0].increment_covariances.assign(
         o.chains[0].increment_covariances.begin(),
         o.chains[0].increment_covariances.begin() + (n - 1));
-    p.odometry.chains[1].increment_covariances.assign(
+    p.odometry->chains[1].increment_covariances.assign(
         o.chains[1].increment_covariances.begin(),
         o.chains[1].increment_covariances.begin() + (n - 1));
   }

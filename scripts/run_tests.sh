@@ -73,7 +73,8 @@ run_consumer() {
       ;;
   esac
   cmake --build "$consumer_build" -j "$JOBS" || return 1
-  "$consumer_build/rangepose_consumer"
+  "$consumer_build/rangepose_consumer" || return 1
+  "$consumer_build/embed_in_slam_backend" --check --init=estimate
 }
 
 # The README's first command: the CLI on the bundled example must succeed.

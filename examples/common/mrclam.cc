@@ -493,7 +493,7 @@ Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
   }
 
   // Odometry from the identity at t0.
-  OdometryData& odo = window->problem.odometry;
+  OdometryData& odo = window->problem.odometry.emplace();
   s = IntegrateOdometry(a.odometry, window->t0, window->times, options.odometry,
                         &odo.chains[0].poses,
                         &odo.chains[0].increment_covariances);
@@ -502,8 +502,10 @@ Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
                           options.odometry, &odo.chains[1].poses,
                           &odo.chains[1].increment_covariances);
   }
-  if (!s.ok()) return s;
-  window->problem.has_odometry = true;
+  if (!s.ok()) {
+    window->problem.odometry.reset();
+    return s;
+  }
   for (size_t k = 0; k < window->times.size(); ++k) {
     RangeMeasurement m;
     m.u = odo.chains[0].poses[k].translation();

@@ -273,7 +273,7 @@ Status BuildWindow(const Recording& recording, const WindowOptions& options,
   const Pose2 vio_b0 = r0.robots[b].vio.Inverse();
   const Pose2 vicon_a0 = window->vicon_a_t0.Inverse();
   const Pose2 vicon_b0 = window->vicon_b_t0.Inverse();
-  OdometryData& odo = window->problem.odometry;
+  OdometryData& odo = window->problem.odometry.emplace();
   for (int i : window->rows) {
     const Row& row = rows[i];
     window->times.push_back(row.time);
@@ -304,7 +304,6 @@ Status BuildWindow(const Recording& recording, const WindowOptions& options,
         odo.chains[1].poses[k - 1].Inverse().Compose(odo.chains[1].poses[k]),
         options.vio));
   }
-  window->problem.has_odometry = true;
   return Status::Ok();
 }
 

@@ -42,7 +42,7 @@ void SmoothOdometryChains(const EstimationProblem& problem,
                           const std::vector<double>& variances,
                           const Pose2& relative, std::vector<Pose2>* robot1,
                           std::vector<Pose2>* robot2) {
-  const OdometryData& odo = problem.odometry;
+  const OdometryData& odo = *problem.odometry;
   const int n = static_cast<int>(problem.measurements.size());
   const double cos_relative = std::cos(relative.theta);
   const double sin_relative = std::sin(relative.theta);
@@ -145,7 +145,7 @@ class ChainObjective {
   bool Build(const EstimationProblem& problem,
              const std::vector<double>& sigmas,
              const ceres::LossFunction* loss) {
-    const OdometryData& odo = problem.odometry;
+    const OdometryData& odo = *problem.odometry;
     const int n = static_cast<int>(problem.measurements.size());
     loss_ = loss;
     for (int k = 0; k < n; ++k) {

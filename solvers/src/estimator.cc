@@ -9,6 +9,7 @@
 #include "input_checks.h"
 #include "outlier_stage.h"
 #include "range_noise.h"
+#include "rangepose/core/range_model.h"
 #include "refinement.h"
 #include "stopwatch.h"
 
@@ -20,8 +21,9 @@ namespace {
 // residual would not down-weight any one range.
 Status CheckLossNeedsIndependentRanges(const EstimationProblem& problem,
                                        const EstimatorOptions& options) {
-  if (!problem.has_range_covariance || options.loss == RobustLossType::kNone ||
-      internal::IsDiagonal(problem.range_covariance)) {
+  if (!problem.range_covariance.has_value() ||
+      options.loss == RobustLossType::kNone ||
+      internal::IsDiagonal(*problem.range_covariance)) {
     return Status::Ok();
   }
   return Status::InvalidArgument(
@@ -51,6 +53,17 @@ void RefineAndDiagnose(const EstimationProblem& problem,
   result->ceres_brief_report = best.summary.BriefReport();
   result->pose = best.blocks->RelativePose();
   result->cost = best.summary.final_cost;  // 1/2 sum of squared whitened r
+  const size_t n = problem.measurements.size();
+  if (problem.odometry && best.blocks->chains[0].size() == n &&
+      best.blocks->chains[1].size() == n) {
+    result->refined_chains.emplace();
+    for (int r = 0; r < 2; ++r) {
+      for (const std::array<double, 3>& b : best.blocks->chains[r]) {
+        (*result->refined_chains)[r].push_back(
+            Pose2{b[0], b[1], WrapAngle(b[2])});
+      }
+    }
+  }
   internal::Diagnose(refined.Problem(problem), options, refined.solutions,
                      ambiguity_threshold, result);
   EstimateStage stage;
@@ -61,13 +74,43 @@ void RefineAndDiagnose(const EstimationProblem& problem,
   result->stages.push_back(stage);
 }
 
+// Each input range's whitened residual at the answer, and its inlier flag.
+void DescribeRanges(const EstimationProblem& input, EstimateResult* result) {
+  if (!result->status.ok() && result->status.code() != StatusCode::kAmbiguous) {
+    return;
+  }
+  const std::vector<double> sigmas = internal::RangeSigmas(input);
+  const double relative[3] = {result->pose.x, result->pose.y,
+                              result->pose.theta};
+  result->ranges.resize(input.measurements.size());
+  for (size_t i = 0; i < input.measurements.size(); ++i) {
+    const RangeMeasurement& m = input.measurements[i];
+    Eigen::Vector2d u = m.u, v = m.v;
+    if (result->refined_chains) {
+      u = (*result->refined_chains)[0][i].translation();
+      v = (*result->refined_chains)[1][i].translation();
+    }
+    result->ranges[i].whitened_residual =
+        EvaluateRangeResidual(relative, u.x(), u.y(), v.x(), v.y(), m.range,
+                              1.0 / sigmas[i])
+            .residual;
+  }
+  for (int i : result->outliers) result->ranges[i].inlier = false;
+}
+
 }  // namespace
 
-EstimateResult Estimate(const EstimationProblem& input,
+EstimateResult Estimate(const EstimationProblem& given,
                         const EstimatorOptions& input_options) {
   EstimateResult result;
-  // 1. Input checks.
-  result.status = internal::ValidateInput(input, input_options);
+  // 1. Input checks; with odometry u, v are the poses' positions.
+  result.status = internal::ValidateInput(given, input_options);
+  if (!result.status.ok()) return result;
+  EstimationProblem positioned;
+  if (given.odometry) positioned = internal::WithOdometryPositions(given);
+  const EstimationProblem& input = given.odometry ? positioned : given;
+  result.loss = input_options.loss;
+  result.loss_scale = input_options.loss_scale;
   if (result.status.ok()) {
     result.status = internal::CheckObservableGeometry(
         input, input_options.rigid_formation_sigmas);
@@ -94,7 +137,7 @@ EstimateResult Estimate(const EstimationProblem& input,
     }
     // With odometry the geometry was checked on all the ranges with their
     // own sigmas; the inflated sigmas would swamp its RMS sigma.
-    if (input.has_odometry) options.rigid_formation_sigmas = 0.0;
+    if (input.odometry.has_value()) options.rigid_formation_sigmas = 0.0;
     if (outliers.problem) {
       problem = outliers.problem.get();
       result.status = internal::ValidateInput(*problem, options);
@@ -111,7 +154,8 @@ EstimateResult Estimate(const EstimationProblem& input,
   result.status = CheckLossNeedsIndependentRanges(*problem, options);
   if (!result.status.ok()) return result;
   EstimationProblem independent;
-  if (problem->has_range_covariance && options.loss != RobustLossType::kNone) {
+  if (problem->range_covariance.has_value() &&
+      options.loss != RobustLossType::kNone) {
     independent = internal::WithIndependentRanges(*problem);
     problem = &independent;
   }
@@ -123,7 +167,7 @@ EstimateResult Estimate(const EstimationProblem& input,
   result.cost = result.stages.back().cost;
 
   // 4. Second pass: the odometry uncertainty relinearised.
-  if (problem->has_odometry && options.second_pass) {
+  if (problem->odometry.has_value() && options.second_pass) {
     EstimateStage stage;
     if (internal::SecondPass(*problem, options, result.pose, &stage)) {
       result.pose = stage.pose;
@@ -133,9 +177,11 @@ EstimateResult Estimate(const EstimationProblem& input,
   }
 
   // 5-7. Refinement, uncertainty, diagnosis.
+  result.loss = options.loss;
   if (options.refine) {
     RefineAndDiagnose(*problem, options, outliers.readmission.get(), &result);
   }
+  DescribeRanges(input, &result);
   return result;
 }
 

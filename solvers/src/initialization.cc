@@ -28,8 +28,8 @@ Status InitializeSdWls(const EstimationProblem& problem,
                        const EstimatorOptions& options, const Stopwatch& clock,
                        std::vector<EstimateStage>* stages) {
   const SdWlsResult r =
-      problem.has_range_covariance
-          ? SolveSdWls(problem.measurements, problem.range_covariance,
+      problem.range_covariance.has_value()
+          ? SolveSdWls(problem.measurements, *problem.range_covariance,
                        options.sdwls)
           : SolveSdWls(problem.measurements, options.sdwls);
   if (r.status.code() == StatusCode::kSolverFailure) {
@@ -90,8 +90,8 @@ Status InitializePose(const EstimationProblem& problem,
       break;
   }
   Matrix8d M;
-  if (problem.has_range_covariance) {
-    if (SdWlsDataMatrix(problem.measurements, problem.range_covariance, &M)
+  if (problem.range_covariance.has_value()) {
+    if (SdWlsDataMatrix(problem.measurements, *problem.range_covariance, &M)
             .ok()) {
       stage.cost = SdWlsCost(M, stage.pose);
     }
@@ -109,8 +109,9 @@ bool SecondPass(const EstimationProblem& problem,
   const Stopwatch clock;
   const SdWlsResult r = SolveSdWlsSecondPass(
       problem.measurements,
-      problem.has_range_covariance ? &problem.range_covariance : nullptr,
-      problem.odometry.chains[0], problem.odometry.chains[1], pose,
+      problem.range_covariance.has_value() ? &*problem.range_covariance
+                                           : nullptr,
+      problem.odometry->chains[0], problem.odometry->chains[1], pose,
       options.sdwls);
   if (!r.status.ok()) return false;
   *stage = SdWlsStage("sdwls_relinearized", r, clock.Seconds());

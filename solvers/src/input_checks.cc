@@ -16,7 +16,7 @@ namespace internal {
 namespace {
 
 Status ValidateOdometry(const EstimationProblem& problem) {
-  const OdometryData& odometry = problem.odometry;
+  const OdometryData& odometry = *problem.odometry;
   const size_t n = problem.measurements.size();
   if (odometry.chains[0].poses.size() != n ||
       odometry.chains[1].poses.size() != n) {
@@ -26,15 +26,22 @@ Status ValidateOdometry(const EstimationProblem& problem) {
         std::to_string(odometry.chains[1].poses.size()) + " for " +
         std::to_string(n) + " measurements)");
   }
+  // u, v come from the poses: left zero, or equal to them.
   for (size_t i = 0; i < n; ++i) {
     const RangeMeasurement& m = problem.measurements[i];
     const double tol =
         tunables::kOdometryPositionTolerance * (1.0 + m.u.norm() + m.v.norm());
-    if ((odometry.chains[0].poses[i].translation() - m.u).norm() > tol ||
-        (odometry.chains[1].poses[i].translation() - m.v).norm() > tol) {
-      return Status::InvalidArgument(
-          "measurements[" + std::to_string(i) +
-          "]: the odometry poses' positions must equal u and v");
+    for (int robot = 0; robot < 2; ++robot) {
+      const Eigen::Vector2d& given = robot == 0 ? m.u : m.v;
+      if (!given.isZero(0.0) &&
+          (odometry.chains[robot].poses[i].translation() - given).norm() >
+              tol) {
+        return Status::InvalidArgument(
+            "measurements[" + std::to_string(i) + "]." +
+            (robot == 0 ? "u" : "v") +
+            ": with odometry the positions are the odometry poses'; leave "
+            "u and v zero or equal to them");
+      }
     }
   }
   for (int robot = 0; robot < 2; ++robot) {
@@ -58,13 +65,26 @@ Status ValidateInput(const EstimationProblem& problem,
     return Status::InvalidArgument("EstimatorOptions: " + error);
   }
   Status status = ValidateMeasurements(problem.measurements, 3,
-                                       !problem.has_range_covariance);
-  if (status.ok() && problem.has_range_covariance) {
+                                       !problem.range_covariance.has_value());
+  if (status.ok() && problem.range_covariance.has_value()) {
     status =
-        ValidateRangeCovariance(problem.range_covariance,
+        ValidateRangeCovariance(*problem.range_covariance,
                                 static_cast<int>(problem.measurements.size()));
+    // The covariance replaces the sigmas: they must not say otherwise.
+    for (size_t i = 0; status.ok() && i < problem.measurements.size(); ++i) {
+      const double sigma = problem.measurements[i].sigma;
+      const double own = std::sqrt((*problem.range_covariance)(i, i));
+      if (sigma != 0.0 && !(std::abs(sigma - own) <= 1e-9 * own)) {
+        status = Status::InvalidArgument(
+            "measurements[" + std::to_string(i) +
+            "].sigma: range_covariance replaces the sigmas; leave them 0 or "
+            "equal to sqrt of its diagonal (" +
+            FormatNumber(own, 9) + ")");
+      }
+    }
   }
-  if (status.ok() && problem.has_odometry) status = ValidateOdometry(problem);
+  if (status.ok() && problem.odometry.has_value())
+    status = ValidateOdometry(problem);
   return status;
 }
 
@@ -144,6 +164,18 @@ Status CheckRigidFormation(const EstimationProblem& problem,
         "each other between measurements");
   }
   return Status::Ok();
+}
+
+EstimationProblem WithOdometryPositions(const EstimationProblem& problem) {
+  EstimationProblem filled = problem;
+  if (!problem.odometry) return filled;
+  for (size_t i = 0; i < filled.measurements.size(); ++i) {
+    filled.measurements[i].u =
+        problem.odometry->chains[0].poses[i].translation();
+    filled.measurements[i].v =
+        problem.odometry->chains[1].poses[i].translation();
+  }
+  return filled;
 }
 
 }  // namespace internal

@@ -14,10 +14,15 @@ namespace rangepose {
 namespace internal {
 
 // Options (EstimatorOptions::IsValid), measurements, range covariance and
-// odometry (one pose per measurement per robot, positions equal to u and v,
+// odometry (one pose per measurement per robot, u and v zero or equal to
+// the poses' positions, sigmas 0 or equal to the covariance's,
 // valid increment covariances): kInvalidArgument on the first problem.
 Status ValidateInput(const EstimationProblem& problem,
                      const EstimatorOptions& options);
+
+// A copy with u, v set to the odometry poses' positions (a plain copy
+// without odometry). Call after ValidateInput.
+EstimationProblem WithOdometryPositions(const EstimationProblem& problem);
 
 // Geometry that leaves the pose undetermined (kUnobservable): one robot
 // never moved (CheckRotationObservable), fewer than three distinct pairs of

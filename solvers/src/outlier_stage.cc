@@ -19,8 +19,8 @@ bool OutlierStageApplies(const EstimationProblem& problem,
   return rejection.enabled &&
          problem.measurements.size() >=
              static_cast<size_t>(rejection.min_measurements) &&
-         (!problem.has_range_covariance ||
-          IsDiagonal(problem.range_covariance));
+         (!problem.range_covariance.has_value() ||
+          IsDiagonal(*problem.range_covariance));
 }
 
 OutlierRejectionResult RejectOutliersAlongChains(
@@ -128,10 +128,11 @@ OutlierStageOutcome RunOutlierStage(const EstimationProblem& problem,
   for (size_t i = 0; i < ms.size(); ++i) ms[i].sigma = sigmas[i];
   int unjudged_windows = 0;
   const OutlierRejectionResult rejection =
-      problem.has_odometry ? RejectOutliersAlongChains(
-                                 problem.odometry, ms,
-                                 options.outlier_rejection, &unjudged_windows)
-                           : RejectOutliers(ms, options.outlier_rejection);
+      problem.odometry.has_value()
+          ? RejectOutliersAlongChains(*problem.odometry, ms,
+                                      options.outlier_rejection,
+                                      &unjudged_windows)
+          : RejectOutliers(ms, options.outlier_rejection);
   if (!rejection.status.ok() && rejection.inconsistent &&
       rejection.poses_scored == 0) {
     return outcome;  // ran = false: degenerate motion, not outliers
@@ -158,18 +159,17 @@ OutlierStageOutcome RunOutlierStage(const EstimationProblem& problem,
   // always are, and a robust loss would change the estimator on clean data;
   // only windows without a consensus (unjudged) bring the robust loss in.
   outcome.needs_robust_loss =
-      (!problem.has_odometry && !rejection.outliers.empty()) ||
+      (!problem.odometry.has_value() && !rejection.outliers.empty()) ||
       unjudged_windows > 0;
   if (rejection.outliers.empty()) return outcome;
   outcome.problem = std::make_unique<EstimationProblem>();
   EstimationProblem& kept = *outcome.problem;
-  if (!problem.has_odometry) {
+  if (!problem.odometry.has_value()) {
     for (int i : rejection.inliers) kept.measurements.push_back(ms[i]);
     return outcome;
   }
   kept = problem;
-  kept.has_range_covariance = false;  // diagonal: the sigmas in ms
-  kept.range_covariance.resize(0, 0);
+  kept.range_covariance.reset();  // diagonal: the sigmas in ms
   kept.measurements = ms;
   double largest = 0.0;
   for (const RangeMeasurement& m : ms) largest = std::max(largest, m.sigma);

@@ -10,8 +10,8 @@ namespace internal {
 
 double RangeVariance(const EstimationProblem& problem, size_t i) {
   const Eigen::Index k = static_cast<Eigen::Index>(i);
-  return problem.has_range_covariance
-             ? problem.range_covariance(k, k)
+  return problem.range_covariance.has_value()
+             ? (*problem.range_covariance)(k, k)
              : problem.measurements[i].sigma * problem.measurements[i].sigma;
 }
 
@@ -26,7 +26,7 @@ std::vector<double> RangeVariances(const EstimationProblem& problem) {
 std::vector<double> RangeSigmas(const EstimationProblem& problem) {
   std::vector<double> sigmas(problem.measurements.size());
   for (size_t i = 0; i < sigmas.size(); ++i) {
-    sigmas[i] = problem.has_range_covariance
+    sigmas[i] = problem.range_covariance.has_value()
                     ? std::sqrt(RangeVariance(problem, i))
                     : problem.measurements[i].sigma;
   }
@@ -41,13 +41,12 @@ bool IsDiagonal(const Eigen::MatrixXd& covariance) {
 
 EstimationProblem WithIndependentRanges(const EstimationProblem& problem) {
   EstimationProblem independent = problem;
-  if (!problem.has_range_covariance) return independent;
+  if (!problem.range_covariance.has_value()) return independent;
   const std::vector<double> sigmas = RangeSigmas(problem);
   for (size_t i = 0; i < sigmas.size(); ++i) {
     independent.measurements[i].sigma = sigmas[i];
   }
-  independent.has_range_covariance = false;
-  independent.range_covariance.resize(0, 0);
+  independent.range_covariance.reset();
   return independent;
 }
 

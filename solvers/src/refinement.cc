@@ -35,8 +35,8 @@ class Refiner {
     for (const Pose2& initial : starts) {
       auto blocks = std::make_unique<Blocks>();
       blocks->SetRelativePose(initial);
-      if (input_.has_odometry)
-        ExtendChains(input_.odometry, count, blocks.get());
+      if (input_.odometry.has_value())
+        ExtendChains(*input_.odometry, count, blocks.get());
       if (!Solve(count, std::move(blocks), nullptr, &solutions)) return false;
     }
     Replace(std::move(solutions));
@@ -65,7 +65,7 @@ class Refiner {
       // pose moves by less than 0.3% of a standard deviation per step.
       Eigen::Matrix3d chain_information;
       bool have_chain_information = false;
-      if (!input_.has_range_covariance) {
+      if (!input_.range_covariance.has_value()) {
         ChainRefinementOptions chain_options;
         chain_options.relative_pose_tolerance =
             options_.relative_pose_tolerance;
@@ -202,14 +202,14 @@ RefinementOutcome Refine(const EstimationProblem& problem,
                          double ambiguity_threshold) {
   RefinementOutcome outcome;
   std::vector<Pose2> starts = CollectStarts(stages);
-  if (!problem.has_odometry && options.loss == RobustLossType::kNone) {
+  if (!problem.odometry.has_value() && options.loss == RobustLossType::kNone) {
     starts = RankRangeOnlyStarts(problem, options, stages, starts,
                                  ambiguity_threshold);
   }
   Refiner refiner(problem, options, readmission, ambiguity_threshold, &outcome);
   const int n = static_cast<int>(problem.measurements.size());
   const int count =
-      problem.has_odometry ? std::min(n, tunables::kFirstWindow) : n;
+      problem.odometry.has_value() ? std::min(n, tunables::kFirstWindow) : n;
   if (!refiner.SolveStarts(starts, count)) return outcome;
   if (!outcome.solutions.empty() && count < n && !refiner.SolveWholeProblem()) {
     return outcome;

@@ -39,10 +39,10 @@ Status AddFixedPositionRanges(const EstimationProblem& input, int n,
                               ceres::LossFunction* loss, Blocks* blocks,
                               ceres::Problem* problem) {
   const std::vector<RangeMeasurement>& ms = input.measurements;
-  if (input.has_range_covariance) {
+  if (input.range_covariance.has_value()) {
     ceres::CostFunction* cost = nullptr;
     const Status s =
-        CorrelatedRangeResidual::Create(ms, input.range_covariance, &cost);
+        CorrelatedRangeResidual::Create(ms, *input.range_covariance, &cost);
     if (!s.ok()) return s;
     problem->AddResidualBlock(cost, loss, blocks->relative);
     return Status::Ok();
@@ -61,12 +61,12 @@ Status AddChainRanges(const EstimationProblem& input, int n,
                       ceres::LossFunction* loss, Blocks* blocks,
                       ceres::Problem* problem) {
   const std::vector<RangeMeasurement>& ms = input.measurements;
-  if (input.has_range_covariance) {
+  if (input.range_covariance.has_value()) {
     Eigen::VectorXd ranges(n);
     for (int i = 0; i < n; ++i) ranges(i) = ms[i].range;
     ceres::CostFunction* cost = nullptr;
     const Status s = CorrelatedRangeRobotPoseResidual::Create(
-        ranges, input.range_covariance.topLeftCorner(n, n), &cost);
+        ranges, input.range_covariance->topLeftCorner(n, n), &cost);
     if (!s.ok()) return s;
     std::vector<double*> parameters = {blocks->relative};
     for (const auto& chain : blocks->chains) {
@@ -97,7 +97,7 @@ Status BuildProblem(const EstimationProblem& input,
   auto* manifold = new Pose2Manifold;  // owned by the problem once set
   problem->AddParameterBlock(blocks->relative, 3, manifold);
   ceres::LossFunction* loss = MakeLoss(options.loss, options.loss_scale);
-  if (!input.has_odometry) {
+  if (!input.odometry.has_value()) {
     return AddFixedPositionRanges(input, n, loss, blocks, problem);
   }
   for (int i = 0; i < n; ++i) {
@@ -110,7 +110,7 @@ Status BuildProblem(const EstimationProblem& input,
     problem->SetParameterBlockConstant(chain[0].data());
   }
   for (int robot = 0; robot < 2; ++robot) {
-    const OdometryChain& odometry = input.odometry.chains[robot];
+    const OdometryChain& odometry = input.odometry->chains[robot];
     std::vector<std::array<double, 3>>& chain = blocks->chains[robot];
     for (int k = 1; k < n; ++k) {
       ceres::CostFunction* cost = nullptr;
@@ -201,7 +201,7 @@ ceres::Solver::Options SolverOptionsFor(const EstimationProblem& input,
                                         const EstimatorOptions& options,
                                         int count) {
   ceres::Solver::Options solver_options = options.solver_options;
-  if (input.has_odometry &&
+  if (input.odometry.has_value() &&
       solver_options.linear_solver_type == ceres::DENSE_QR &&
       count > tunables::kSparseLinearSolverAbove) {
     solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -215,7 +215,7 @@ ceres::Solver::Options SolverOptionsFor(const EstimationProblem& input,
   // Dogleg bounds the step instead of damping it, and an unsuccessful step
   // costs only a residual evaluation (the factorisation is reused); from
   // radius 100 it stops closer to the optimum in fewer iterations.
-  if (input.has_odometry && count > tunables::kFirstWindow &&
+  if (input.odometry.has_value() && count > tunables::kFirstWindow &&
       count == static_cast<int>(input.measurements.size()) &&
       solver_options.trust_region_strategy_type == ceres::LEVENBERG_MARQUARDT &&
       solver_options.initial_trust_region_radius ==
@@ -244,7 +244,7 @@ Status SolveWindow(const EstimationProblem& input,
   RelativePoseConvergence convergence(
       out->blocks->relative, LengthScale(input.measurements),
       options.relative_pose_tolerance, relative_information);
-  if (input.has_odometry && options.relative_pose_tolerance > 0.0) {
+  if (input.odometry.has_value() && options.relative_pose_tolerance > 0.0) {
     solver_options.update_state_every_iteration = true;
     solver_options.callbacks.push_back(&convergence);
   }

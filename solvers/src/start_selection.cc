@@ -103,9 +103,9 @@ std::vector<Pose2> RankRangeOnlyStarts(const EstimationProblem& problem,
                                        double ambiguity_threshold) {
   const double length = LengthScale(problem.measurements);
   Eigen::MatrixXd whitening;
-  if (problem.has_range_covariance) {
-    const Eigen::Index m = problem.range_covariance.rows();
-    whitening = problem.range_covariance.llt().matrixL().solve(
+  if (problem.range_covariance.has_value()) {
+    const Eigen::Index m = problem.range_covariance->rows();
+    whitening = problem.range_covariance->llt().matrixL().solve(
         Eigen::MatrixXd::Identity(m, m));
   }
   std::vector<std::pair<double, Pose2>> ranked;

@@ -103,7 +103,7 @@ Uncertainty ComputeUncertainty(const EstimationProblem& input,
   if (options.compute_covariance) {
     ceres::Covariance::Options covariance_options;
     covariance_options.algorithm_type =
-        input.has_odometry &&
+        input.odometry.has_value() &&
                 input.measurements.size() > tunables::kMaxDenseCovariance
             ? ceres::SPARSE_QR
             : ceres::DENSE_SVD;

@@ -159,8 +159,7 @@ Status SimulateTwoRobots(const TwoRobotSimulationOptions& options,
   for (int r = 0; r < 2; ++r) record(r, 0);
 
   EstimationProblem& problem = out.problem;
-  OdometryData& odometry = problem.odometry;
-  problem.has_odometry = true;
+  OdometryData& odometry = problem.odometry.emplace();
   problem.measurements.reserve(n);
   odometry.chains[0].poses.reserve(n);
   odometry.chains[1].poses.reserve(n);

@@ -1194,7 +1194,7 @@ TEST(BadInput, NonFiniteThroughTheLibrary) {
   ASSERT_TRUE(ParseProblemJson(MakeInstance(spec).doc.dump(), &parsed).ok());
   EstimationProblem base;
   ASSERT_TRUE(ToEstimationProblem(parsed, &base).ok());
-  ASSERT_TRUE(base.has_odometry);
+  ASSERT_TRUE(base.odometry.has_value());
   struct LibraryCase {
     const char* name;
     void (*corrupt)(EstimationProblem*, double);
@@ -1217,32 +1217,31 @@ TEST(BadInput, NonFiniteThroughTheLibrary) {
        [](EstimationProblem* p, double x) {
          const Eigen::Index n =
              static_cast<Eigen::Index>(p->measurements.size());
-         p->has_range_covariance = true;
          p->range_covariance = 0.0025 * Eigen::MatrixXd::Identity(n, n);
-         p->range_covariance(3, 4) = p->range_covariance(4, 3) = x;
+         (*p->range_covariance)(3, 4) = (*p->range_covariance)(4, 3) = x;
        },
        {"range_covariance[3][4] is not finite"}},
       // Odometry is validated by globalinit/odometry.cc (ValidateOdometryChain)
       // with its own wording: pose k of robot K is measurement k's poseK.
       {"pose1 theta",
        [](EstimationProblem* p, double x) {
-         p->odometry.chains[0].poses[3].theta = x;
+         p->odometry->chains[0].poses[3].theta = x;
        },
        {"robot 1", "pose 3", "not finite"}},
       {"pose2 theta",
        [](EstimationProblem* p, double x) {
-         p->odometry.chains[1].poses[6].theta = x;
+         p->odometry->chains[1].poses[6].theta = x;
        },
        {"robot 2", "pose 6", "not finite"}},
       {"odom1_cov",
        [](EstimationProblem* p, double x) {
-         p->odometry.chains[0].increment_covariances[2](1, 1) = x;
+         p->odometry->chains[0].increment_covariances[2](1, 1) = x;
        },
        {"robot 1", "covariance 3"}},
       {"odom2_cov",
        [](EstimationProblem* p, double x) {
-         p->odometry.chains[1].increment_covariances[0](0, 2) = x;
-         p->odometry.chains[1].increment_covariances[0](2, 0) = x;
+         p->odometry->chains[1].increment_covariances[0](0, 2) = x;
+         p->odometry->chains[1].increment_covariances[0](2, 0) = x;
        },
        {"robot 2", "covariance 1"}},
   };

@@ -44,7 +44,7 @@ Problem Parse(const json& doc) {
 void ExpectError(const json& doc, const std::vector<std::string>& parts) {
   const Problem problem = Parse(doc);
   EstimationProblem out;
-  out.has_odometry = true;
+  out.odometry.emplace();
   out.measurements.resize(2);
   const Status status = ToEstimationProblem(problem, &out);
   ASSERT_EQ(status.code(), StatusCode::kInvalidArgument) << status.ToString();
@@ -52,7 +52,7 @@ void ExpectError(const json& doc, const std::vector<std::string>& parts) {
     EXPECT_NE(status.message().find(part), std::string::npos)
         << "message: " << status.message() << "\nmissing: " << part;
   }
-  EXPECT_FALSE(out.has_odometry);
+  EXPECT_FALSE(out.odometry.has_value());
   EXPECT_TRUE(out.measurements.empty());
 }
 
@@ -62,8 +62,8 @@ TEST(ToEstimationProblem, PlainRanges) {
   EstimationProblem out;
   ASSERT_TRUE(ToEstimationProblem(problem, &out).ok());
   ASSERT_EQ(out.measurements.size(), 8u);
-  EXPECT_FALSE(out.has_odometry);
-  EXPECT_FALSE(out.has_range_covariance);
+  EXPECT_FALSE(out.odometry.has_value());
+  EXPECT_FALSE(out.range_covariance.has_value());
   for (std::size_t i = 0; i < 8; ++i) {
     EXPECT_EQ(out.measurements[i].u, problem.measurements[i].u);
     EXPECT_EQ(out.measurements[i].v, problem.measurements[i].v);
@@ -77,9 +77,9 @@ TEST(ToEstimationProblem, RangeCovariance) {
       Parse(json::parse(ReadFile(kExamples + "/two_robots_correlated.json")));
   EstimationProblem out;
   ASSERT_TRUE(ToEstimationProblem(problem, &out).ok());
-  ASSERT_TRUE(out.has_range_covariance);
-  EXPECT_EQ(out.range_covariance, problem.range_covariance);
-  EXPECT_FALSE(out.has_odometry);
+  ASSERT_TRUE(out.range_covariance.has_value());
+  EXPECT_EQ(*out.range_covariance, problem.range_covariance);
+  EXPECT_FALSE(out.odometry.has_value());
 }
 
 TEST(ToEstimationProblem, FullOdometry) {
@@ -87,8 +87,8 @@ TEST(ToEstimationProblem, FullOdometry) {
   const Problem problem = Parse(doc);
   EstimationProblem out;
   ASSERT_TRUE(ToEstimationProblem(problem, &out).ok());
-  ASSERT_TRUE(out.has_odometry);
-  const OdometryData& odo = out.odometry;
+  ASSERT_TRUE(out.odometry.has_value());
+  const OdometryData& odo = *out.odometry;
   ASSERT_EQ(odo.chains[0].poses.size(), 8u);
   ASSERT_EQ(odo.chains[1].poses.size(), 8u);
   ASSERT_EQ(odo.chains[0].increment_covariances.size(), 7u);
@@ -122,8 +122,8 @@ TEST(ToEstimationProblem, PosesWithoutCovariancesAreExactPositions) {
   ASSERT_TRUE(problem.HasOdometry());  // poses are present ...
   EstimationProblem out;
   ASSERT_TRUE(ToEstimationProblem(problem, &out).ok());
-  EXPECT_FALSE(out.has_odometry);  // ... but only their positions are used.
-  EXPECT_TRUE(out.odometry.chains[0].poses.empty());
+  EXPECT_FALSE(
+      out.odometry.has_value());  // ... but only their positions are used.
   EXPECT_EQ(out.measurements[3].u, problem.measurements[3].u);
 }
 

@@ -311,7 +311,7 @@ TEST(MrclamDataTest, ReproducesScenarioGroundTruthRanges) {
     // integrated independently, from the window start and without lag).
     const Pose2 a_file =
         rows.front().a_odometry.Inverse().Compose(rows.back().a_odometry);
-    const Pose2& a_ours = window.problem.odometry.chains[0].poses.back();
+    const Pose2& a_ours = window.problem.odometry->chains[0].poses.back();
     EXPECT_LT((a_file.translation() - a_ours.translation()).norm(), 0.2);
     ++checked;
   }

@@ -53,12 +53,12 @@ TEST(TwoRobotSimulationTest, DefaultsAndSizes) {
   const size_t n = 10, samples = 9 * 30 + 1;
   const EstimationProblem& p = s.problem;
   ASSERT_EQ(p.measurements.size(), n);
-  EXPECT_TRUE(p.has_odometry);
-  EXPECT_FALSE(p.has_range_covariance);
-  ASSERT_EQ(p.odometry.chains[0].poses.size(), n);
-  ASSERT_EQ(p.odometry.chains[1].poses.size(), n);
-  ASSERT_EQ(p.odometry.chains[0].increment_covariances.size(), n - 1);
-  ASSERT_EQ(p.odometry.chains[1].increment_covariances.size(), n - 1);
+  EXPECT_TRUE(p.odometry.has_value());
+  EXPECT_FALSE(p.range_covariance.has_value());
+  ASSERT_EQ(p.odometry->chains[0].poses.size(), n);
+  ASSERT_EQ(p.odometry->chains[1].poses.size(), n);
+  ASSERT_EQ(p.odometry->chains[0].increment_covariances.size(), n - 1);
+  ASSERT_EQ(p.odometry->chains[1].increment_covariances.size(), n - 1);
   ASSERT_EQ(s.measurement_times.size(), n);
   ASSERT_EQ(s.robot1_world_poses.size(), n);
   ASSERT_EQ(s.robot2_true_poses.size(), n);
@@ -71,13 +71,13 @@ TEST(TwoRobotSimulationTest, DefaultsAndSizes) {
     EXPECT_NEAR(t->times.back(), 27.0, 1e-12);
   }
   // Both odometry frames start at the identity.
-  EXPECT_EQ(PoseDistance(p.odometry.chains[0].poses[0], Pose2()), 0.0);
-  EXPECT_EQ(PoseDistance(p.odometry.chains[1].poses[0], Pose2()), 0.0);
+  EXPECT_EQ(PoseDistance(p.odometry->chains[0].poses[0], Pose2()), 0.0);
+  EXPECT_EQ(PoseDistance(p.odometry->chains[1].poses[0], Pose2()), 0.0);
   for (size_t i = 0; i < n; ++i) {
     EXPECT_NEAR(s.measurement_times[i], 3.0 * i, 1e-12);
     const RangeMeasurement& m = p.measurements[i];
-    EXPECT_EQ(m.u, p.odometry.chains[0].poses[i].translation());
-    EXPECT_EQ(m.v, p.odometry.chains[1].poses[i].translation());
+    EXPECT_EQ(m.u, p.odometry->chains[0].poses[i].translation());
+    EXPECT_EQ(m.v, p.odometry->chains[1].poses[i].translation());
     EXPECT_EQ(m.sigma, 0.05);
     EXPECT_GT(m.range, 0.0);
     // The measurement times are odometry samples.
@@ -85,13 +85,13 @@ TEST(TwoRobotSimulationTest, DefaultsAndSizes) {
                            s.robot1_world_poses[i]),
               0.0);
     EXPECT_EQ(PoseDistance(s.robot2_trajectory.odometry_poses[30 * i],
-                           p.odometry.chains[1].poses[i]),
+                           p.odometry->chains[1].poses[i]),
               0.0);
   }
   for (size_t k = 0; k + 1 < n; ++k) {
     for (const Eigen::Matrix3d& q :
-         {p.odometry.chains[0].increment_covariances[k],
-          p.odometry.chains[1].increment_covariances[k]}) {
+         {p.odometry->chains[0].increment_covariances[k],
+          p.odometry->chains[1].increment_covariances[k]}) {
       EXPECT_TRUE(q.isApprox(q.transpose(), 1e-12));
       EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(q)
                     .eigenvalues()
@@ -107,7 +107,7 @@ TEST(TwoRobotSimulationTest, NoiseFreeOdometryIsTruthAndRangesAreExact) {
   options.add_odometry_noise = false;
   options.add_range_noise = false;
   const TwoRobotSimulation s = Simulate(options, 7);
-  const OdometryData& odo = s.problem.odometry;
+  const OdometryData& odo = *s.problem.odometry;
   for (int i = 0; i < 40; ++i) {
     EXPECT_LT(PoseDistance(odo.chains[0].poses[i], s.robot1_true_poses[i]),
               1e-9)
@@ -131,13 +131,13 @@ TEST(TwoRobotSimulationTest, ZeroSigmasGiveZeroCovariances) {
   options.range_sigma = 0.0;
   const TwoRobotSimulation s = Simulate(options, 3);
   for (int i = 0; i < 5; ++i) {
-    EXPECT_LT(PoseDistance(s.problem.odometry.chains[0].poses[i],
+    EXPECT_LT(PoseDistance(s.problem.odometry->chains[0].poses[i],
                            s.robot1_true_poses[i]),
               1e-9);
     EXPECT_EQ(s.problem.measurements[i].range, s.true_ranges[i]);
     EXPECT_EQ(s.problem.measurements[i].sigma, 0.0);
   }
-  EXPECT_EQ(s.problem.odometry.chains[1].increment_covariances[0].norm(), 0.0);
+  EXPECT_EQ(s.problem.odometry->chains[1].increment_covariances[0].norm(), 0.0);
 }
 
 TEST(TwoRobotSimulationTest, TruthIsConsistentWithTheWorldTrajectories) {
@@ -257,8 +257,8 @@ TEST(TwoRobotSimulationTest, IncrementCovariancesFollowTheOdometryModel) {
     const RobotTrajectory& t =
         r == 0 ? s.robot1_trajectory : s.robot2_trajectory;
     const std::vector<Eigen::Matrix3d>& covariances =
-        r == 0 ? s.problem.odometry.chains[0].increment_covariances
-               : s.problem.odometry.chains[1].increment_covariances;
+        r == 0 ? s.problem.odometry->chains[0].increment_covariances
+               : s.problem.odometry->chains[1].increment_covariances;
     const int interval = 3;  // from measurement 3 to measurement 4
     std::vector<Pose2> chain;
     for (int k = 30 * interval; k <= 30 * (interval + 1); ++k) {
@@ -282,7 +282,7 @@ TEST(TwoRobotSimulationTest, IncrementCovariancesAreConsistent) {
   options.num_measurements = 401;
   options.record_trajectories = false;
   const TwoRobotSimulation s = Simulate(options, 99);
-  const OdometryData& odo = s.problem.odometry;
+  const OdometryData& odo = *s.problem.odometry;
   double sum = 0.0;
   int count = 0, inside = 0;
   for (int r = 0; r < 2; ++r) {

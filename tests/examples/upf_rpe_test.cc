@@ -236,9 +236,9 @@ TEST(UpfRpeWindowTest, ReanchorsAndRejectsInvalidVio) {
   ASSERT_EQ(w.times.size(), 3u);  // rows 0, 5, 10
   EXPECT_NEAR(w.problem.measurements[2].u.x(), 1.0, 1e-9);
   EXPECT_NEAR(w.problem.measurements[2].u.y(), 0.0, 1e-9);
-  EXPECT_NEAR(w.problem.odometry.chains[1].poses[2].theta, 0.1, 1e-9);
-  EXPECT_NEAR(w.problem.odometry.chains[1].poses[2].x, 0.0, 1e-9);
-  EXPECT_EQ(w.problem.odometry.chains[0].increment_covariances.size(), 2u);
+  EXPECT_NEAR(w.problem.odometry->chains[1].poses[2].theta, 0.1, 1e-9);
+  EXPECT_NEAR(w.problem.odometry->chains[1].poses[2].x, 0.0, 1e-9);
+  EXPECT_EQ(w.problem.odometry->chains[0].increment_covariances.size(), 2u);
   // Truth: A at the origin with heading 0, B at (0, 3) with heading 1.
   EXPECT_NEAR(w.truth.x, 0.0, 1e-12);
   EXPECT_NEAR(w.truth.y, 3.0, 1e-12);

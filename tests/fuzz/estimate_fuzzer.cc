@@ -221,7 +221,7 @@ void RunEstimate(const Problem& problem, const Flags& flags) {
   if (!status.ok()) {
     Check(status.code() == StatusCode::kInvalidArgument,
           "ToEstimationProblem: not kInvalidArgument", status.ToString());
-    Check(estimation.measurements.empty() && !estimation.has_odometry,
+    Check(estimation.measurements.empty() && !estimation.odometry,
           "ToEstimationProblem did not reset its output");
     return CheckFailure(status);
   }

@@ -70,7 +70,7 @@ struct CeresObjective {
     }
     problem.SetParameterBlockConstant(robot1[0].data());
     problem.SetParameterBlockConstant(robot2[0].data());
-    const OdometryData& odo = instance.problem.odometry;
+    const OdometryData& odo = *instance.problem.odometry;
     for (int k = 1; k < n; ++k) {
       problem.AddResidualBlock(
           OdometryResidual::Create(

@@ -57,8 +57,8 @@ class RangeModel {
   explicit RangeModel(const EstimationProblem& problem)
       : ms_(problem.measurements) {
     const int n = static_cast<int>(ms_.size());
-    if (problem.has_range_covariance) {
-      linv_ = InverseCholesky(problem.range_covariance);
+    if (problem.range_covariance.has_value()) {
+      linv_ = InverseCholesky(*problem.range_covariance);
     } else {
       linv_ = Eigen::MatrixXd::Zero(n, n);
       for (int i = 0; i < n; ++i) linv_(i, i) = 1.0 / ms_[i].sigma;
@@ -102,7 +102,7 @@ class JointModel {
  public:
   explicit JointModel(const EstimationProblem& problem)
       : problem_(problem), ranges_(problem) {
-    const OdometryData& odo = problem.odometry;
+    const OdometryData& odo = *problem.odometry;
     n_ = static_cast<int>(problem.measurements.size());
     for (int k = 1; k < n_; ++k) {
       m1_.push_back(
@@ -123,8 +123,8 @@ class JointModel {
     Eigen::VectorXd x(num_parameters());
     x.head<3>() << pose.x, pose.y, pose.theta;
     for (int k = 1; k < n_; ++k) {
-      const Pose2& p1 = problem_.odometry.chains[0].poses[k];
-      const Pose2& p2 = problem_.odometry.chains[1].poses[k];
+      const Pose2& p1 = problem_.odometry->chains[0].poses[k];
+      const Pose2& p2 = problem_.odometry->chains[1].poses[k];
       x.segment<3>(3 * k) << p1.x, p1.y, p1.theta;
       x.segment<3>(3 * (n_ - 1) + 3 * k) << p2.x, p2.y, p2.theta;
     }
@@ -133,8 +133,8 @@ class JointModel {
 
   Pose2 RobotPose(const Eigen::VectorXd& x, int robot, int k) const {
     if (k == 0) {
-      return robot == 1 ? problem_.odometry.chains[0].poses[0]
-                        : problem_.odometry.chains[1].poses[0];
+      return robot == 1 ? problem_.odometry->chains[0].poses[0]
+                        : problem_.odometry->chains[1].poses[0];
     }
     const int at = 3 * k + (robot == 1 ? 0 : 3 * (n_ - 1));
     return Pose2{x(at), x(at + 1), x(at + 2)};
@@ -242,7 +242,6 @@ EstimationProblem ProblemOf(const Instance& inst) {
   EstimationProblem problem;
   problem.measurements = inst.measurements;
   if (inst.full_covariance) {
-    problem.has_range_covariance = true;
     problem.range_covariance = inst.range_covariance;
   }
   return problem;
@@ -301,8 +300,7 @@ OdometryInstance MakeOdometryInstance(const InstanceOptions& options,
   OdometryInstance out;
   out.truth = inst.truth;
   out.problem = ProblemOf(inst);
-  out.problem.has_odometry = true;
-  OdometryData& odo = out.problem.odometry;
+  OdometryData& odo = out.problem.odometry.emplace();
   for (int robot = 1; robot <= 2; ++robot) {
     std::vector<Pose2> truth(n), measured(n);
     std::vector<Eigen::Matrix3d> covariances;
@@ -418,7 +416,7 @@ TEST(EstimatorTest, NoiseFreeWithOdometryRecoversTruthAndMarginalCovariance) {
     // Odometry uncertainty can only widen the covariance of the ranges-only
     // problem (same positions, no odometry).
     EstimationProblem ranges_only = oi.problem;
-    ranges_only.has_odometry = false;
+    ranges_only.odometry.reset();
     const Eigen::Matrix3d fixed = ReferenceCovariance(ranges_only, oi.truth);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(r.covariance - fixed);
     EXPECT_GT(eig.eigenvalues()(0), -1e-9 * fixed.norm());
@@ -625,9 +623,7 @@ TEST(EstimatorTest, CovarianceIsConsistentInThePapersSetting) {
 void AddOdometry(uint64_t seed, EstimationProblem* problem) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> heading(-M_PI, M_PI);
-  problem->has_odometry = true;
-  OdometryData& odo = problem->odometry;
-  odo = OdometryData();
+  OdometryData& odo = problem->odometry.emplace();
   const int n = static_cast<int>(problem->measurements.size());
   for (int i = 0; i < n; ++i) {
     const RangeMeasurement& m = problem->measurements[i];
@@ -722,7 +718,7 @@ void ExpectUnobservable(const EstimationProblem& problem, const Pose2& truth,
       }
       // A direction named from the information matrix is the one that the
       // finite-difference information leaves (nearly) unconstrained.
-      if (!problem.has_odometry &&
+      if (!problem.odometry.has_value() &&
           message.find("leaves the") != std::string::npos) {
         const Eigen::Vector3d weak = WeakestDirection(problem, r.pose);
         if (message.find("leaves the translation") != std::string::npos) {
@@ -749,7 +745,6 @@ void CheckUnobservableCases(const Instance& inst, uint64_t seed,
                             (odometry ? ", with odometry)" : ")");
     auto finish = [&](EstimationProblem* p) {
       if (inst.full_covariance) {
-        p->has_range_covariance = true;
         p->range_covariance = inst.range_covariance;
       }
       if (odometry) AddOdometry(seed, p);
@@ -1010,7 +1005,6 @@ TEST(EstimatorTest, BadInputGetsInvalidArgument) {
 
   // Full covariance: wrong size, not positive definite.
   problem.measurements = inst.measurements;
-  problem.has_range_covariance = true;
   problem.range_covariance = Eigen::MatrixXd::Identity(5, 5);
   EXPECT_EQ(Estimate(problem).status.code(), StatusCode::kInvalidArgument);
   problem.range_covariance = -Eigen::MatrixXd::Identity(6, 6);
@@ -1023,22 +1017,22 @@ TEST(EstimatorTest, BadInputGetsInvalidArgument) {
   const OdometryInstance oi = MakeOdometryInstance(nf, 7, 0.03, 0.01, false);
   ASSERT_TRUE(Estimate(oi.problem).status.ok());
   EstimationProblem bad = oi.problem;
-  bad.odometry.chains[1].poses[3].x += 0.1;
+  bad.odometry->chains[1].poses[3].x += 0.1;
   r = Estimate(bad);
   EXPECT_EQ(r.status.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(r.status.message().find("measurements[3]"), std::string::npos);
   bad = oi.problem;
-  bad.odometry.chains[0].poses.pop_back();
+  bad.odometry->chains[0].poses.pop_back();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.chains[0].increment_covariances[1] =
+  bad.odometry->chains[0].increment_covariances[1] =
       -Eigen::Matrix3d::Identity();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.chains[1].increment_covariances.pop_back();
+  bad.odometry->chains[1].increment_covariances.pop_back();
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
   bad = oi.problem;
-  bad.odometry.chains[1].increment_covariances[0](0, 1) += 1e-3;  // asymmetric
+  bad.odometry->chains[1].increment_covariances[0](0, 1) += 1e-3;  // asymmetric
   EXPECT_EQ(Estimate(bad).status.code(), StatusCode::kInvalidArgument);
 }
 
@@ -1375,7 +1369,6 @@ TEST(EstimatorOptionsTest, RobustLossWithARangeCovarianceActsPerRange) {
   sigmas.measurements = inst.measurements;
   sigmas.measurements[3].range += 3.0;
   EstimationProblem matrix = sigmas;
-  matrix.has_range_covariance = true;
   matrix.range_covariance = inst.range_covariance;  // diag(sigma_i^2)
   for (RobustLossType loss : {RobustLossType::kNone, RobustLossType::kHuber,
                               RobustLossType::kCauchy}) {
@@ -1394,7 +1387,7 @@ TEST(EstimatorOptionsTest, RobustLossWithARangeCovarianceActsPerRange) {
   }
   // Correlated ranges cannot take a per-range loss: an error, not a silent
   // no-op.
-  matrix.range_covariance(2, 5) = matrix.range_covariance(5, 2) = 1e-4;
+  (*matrix.range_covariance)(2, 5) = (*matrix.range_covariance)(5, 2) = 1e-4;
   EstimatorOptions huber;
   huber.loss = RobustLossType::kHuber;
   const EstimateResult r = Estimate(matrix, huber);

@@ -381,7 +381,6 @@ void CheckInstance(const Instance& inst, uint64_t seed, bool report_missed,
   EstimationProblem problem;
   problem.measurements = inst.measurements;
   if (inst.full_covariance) {
-    problem.has_range_covariance = true;
     problem.range_covariance = inst.range_covariance;
   }
   // The claim is about (5) over all the ranges: outlier rejection (which

@@ -61,7 +61,7 @@ TEST(OdometryEstimatorTest, ConsistentAndNoWorseThanIgnoringOdometry) {
     const Trial trial = MakeTrial(1000 + seed);
     const EstimateResult with = Estimate(trial.problem);
     EstimationProblem ignored = trial.problem;
-    ignored.has_odometry = false;
+    ignored.odometry.reset();
     const EstimateResult without = Estimate(ignored);
     if (!HasPose(with) || !HasPose(without) || !with.has_covariance ||
         !without.has_covariance) {

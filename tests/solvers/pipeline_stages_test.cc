@@ -91,9 +91,9 @@ TEST(InputChecks, FewerThanThreeDistinctPlacesIsUnobservable) {
 
 TEST(InputChecks, OdometryMustHaveOnePosePerMeasurement) {
   EstimationProblem problem = ProblemOf(NoiseFree(5, 13));
-  problem.has_odometry = true;
-  problem.odometry.chains[0].poses.resize(4);
-  problem.odometry.chains[1].poses.resize(5);
+  problem.odometry.emplace();
+  problem.odometry->chains[0].poses.resize(4);
+  problem.odometry->chains[1].poses.resize(5);
   const Status status = internal::ValidateInput(problem, EstimatorOptions());
   EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find("one pose per measurement"),
@@ -179,24 +179,24 @@ TEST(SecondPass, RelinearisedSdWlsKeepsTheNoiseFreeTruth) {
   // Two chains with exact ranges; the odometry uncertainty only reweights.
   const Pose2 truth{1.2, -0.7, 0.4};
   EstimationProblem problem;
-  problem.has_odometry = true;
+  problem.odometry.emplace();
   for (int k = 0; k < 12; ++k) {
     const Pose2 a{0.8 * k, std::sin(0.7 * k), 0.15 * k};
     const Pose2 b{2.0 * std::cos(0.5 * k), 0.6 * k, -0.1 * k};
     if (k == 0) {
-      problem.odometry.chains[0].poses.push_back(Pose2{});
-      problem.odometry.chains[1].poses.push_back(Pose2{});
+      problem.odometry->chains[0].poses.push_back(Pose2{});
+      problem.odometry->chains[1].poses.push_back(Pose2{});
     } else {
-      problem.odometry.chains[0].poses.push_back(a);
-      problem.odometry.chains[1].poses.push_back(b);
-      for (auto& chain : problem.odometry.chains) {
+      problem.odometry->chains[0].poses.push_back(a);
+      problem.odometry->chains[1].poses.push_back(b);
+      for (auto& chain : problem.odometry->chains) {
         chain.increment_covariances.push_back(
             Eigen::Vector3d(1e-4, 1e-4, 1e-5).asDiagonal());
       }
     }
     RangeMeasurement m;
-    m.u = problem.odometry.chains[0].poses.back().translation();
-    m.v = problem.odometry.chains[1].poses.back().translation();
+    m.u = problem.odometry->chains[0].poses.back().translation();
+    m.v = problem.odometry->chains[1].poses.back().translation();
     m.range = (truth.Transform(m.v) - m.u).norm();
     m.sigma = 0.01;
     problem.measurements.push_back(m);
@@ -336,7 +336,6 @@ TEST(OutlierStage, DoesNotApplyToCorrelatedRangesOrFewMeasurements) {
   options.full_covariance = true;
   const Instance instance = GenerateInstance(options, 63);
   EstimationProblem problem = ProblemOf(instance);
-  problem.has_range_covariance = true;
   problem.range_covariance = instance.range_covariance;
   EXPECT_FALSE(internal::OutlierStageApplies(problem, EstimatorOptions()));
   EXPECT_FALSE(internal::OutlierStageApplies(ProblemOf(NoiseFree(5, 64)),
@@ -451,18 +450,17 @@ TEST(Diagnosis, AmbiguityThresholdIsTheChiSquareQuantile) {
 
 TEST(RangeNoise, DiagonalCovarianceBecomesSigmas) {
   EstimationProblem problem = ProblemOf(NoiseFree(4, 101));
-  problem.has_range_covariance = true;
   problem.range_covariance =
       Eigen::Vector4d(0.01, 0.04, 0.09, 0.16).asDiagonal();
-  ASSERT_TRUE(internal::IsDiagonal(problem.range_covariance));
+  ASSERT_TRUE(internal::IsDiagonal(*problem.range_covariance));
   const EstimationProblem independent =
       internal::WithIndependentRanges(problem);
-  EXPECT_FALSE(independent.has_range_covariance);
+  EXPECT_FALSE(independent.range_covariance.has_value());
   for (int i = 0; i < 4; ++i) {
     EXPECT_DOUBLE_EQ(independent.measurements[i].sigma, 0.1 * (i + 1));
   }
-  problem.range_covariance(0, 1) = problem.range_covariance(1, 0) = 1e-4;
-  EXPECT_FALSE(internal::IsDiagonal(problem.range_covariance));
+  (*problem.range_covariance)(0, 1) = (*problem.range_covariance)(1, 0) = 1e-4;
+  EXPECT_FALSE(internal::IsDiagonal(*problem.range_covariance));
 }
 
 }  // namespace

@@ -63,6 +63,39 @@ class RangeFunctor {
   double inv_sigma_;
 };
 
+// Range between antennas mounted off the robots' reference points:
+// u = t1 + C(theta1) a1, v = t2 + C(theta2) a2, with a1 (a2) the antenna in
+// robot 1's (2's) body frame, m. Blocks as RangeResidual's; for
+// ceres::AutoDiffCostFunction<AntennaRangeFunctor, 1, 3, 3, 3>.
+class AntennaRangeFunctor {
+ public:
+  AntennaRangeFunctor(double range, double sigma, const Eigen::Vector2d& a1,
+                      const Eigen::Vector2d& a2)
+      : range_(range), inv_sigma_(1.0 / sigma), a1_(a1), a2_(a2) {}
+
+  template <typename T>
+  bool operator()(const T* relative_pose, const T* robot1_pose,
+                  const T* robot2_pose, T* residual) const {
+    using std::cos;
+    using std::sin;
+    const T c1 = cos(robot1_pose[2]), s1 = sin(robot1_pose[2]);
+    const T c2 = cos(robot2_pose[2]), s2 = sin(robot2_pose[2]);
+    const T ux = robot1_pose[0] + c1 * a1_.x() - s1 * a1_.y();
+    const T uy = robot1_pose[1] + s1 * a1_.x() + c1 * a1_.y();
+    const T vx = robot2_pose[0] + c2 * a2_.x() - s2 * a2_.y();
+    const T vy = robot2_pose[1] + s2 * a2_.x() + c2 * a2_.y();
+    residual[0] =
+        (PredictedRange(relative_pose, ux, uy, vx, vy) - range_) * inv_sigma_;
+    return true;
+  }
+
+ private:
+  double range_;
+  double inv_sigma_;
+  Eigen::Vector2d a1_;
+  Eigen::Vector2d a2_;
+};
+
 // Templated reference of FixedPositionRangeResidual, for
 // ceres::AutoDiffCostFunction<FixedPositionRangeFunctor, 1, 3>.
 class FixedPositionRangeFunctor {

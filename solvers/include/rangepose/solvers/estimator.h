@@ -32,6 +32,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,12 +53,20 @@ struct OdometryData {
   std::array<OdometryChain, 2> chains;
 };
 
+// The input. Optional data are std::optional: set means used, so nothing
+// can be filled in and silently ignored.
 struct EstimationProblem {
+  // range and sigma of each range, and, without odometry, the positions u
+  // and v. With odometry, u and v are taken from the odometry poses: leave
+  // them zero (or equal to the poses' positions; anything else is
+  // kInvalidArgument).
   std::vector<RangeMeasurement> measurements;
-  bool has_range_covariance = false;
-  Eigen::MatrixXd range_covariance;  // N x N, replaces the sigmas when set.
-  bool has_odometry = false;
-  OdometryData odometry;
+  // N x N covariance of the ranges (m^2); when set it replaces the sigmas,
+  // which must then be left 0 or equal sqrt of its diagonal.
+  std::optional<Eigen::MatrixXd> range_covariance;
+  // Both robots' poses at the N measurement times and their odometry
+  // covariances; when set, the refinement estimates the pose chains too.
+  std::optional<OdometryData> odometry;
 };
 
 // The caller's own initializer.
@@ -188,6 +197,16 @@ struct EstimateMinimum {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
 };
 
+// One input range at the answer.
+struct EstimateRange {
+  // (|p + C v - u| - z) / sigma at the answer, with u, v from the refined
+  // chains when odometry is given; sigma is the range's own (sqrt of the
+  // range_covariance's diagonal when that is given).
+  double whitened_residual = 0.0;
+  // false when rejected as an outlier (then also listed in `outliers`).
+  bool inlier = true;
+};
+
 struct EstimateResult {
   Status status;
   Pose2 pose;  // the final answer (frame {2} in frame {1})
@@ -211,6 +230,18 @@ struct EstimateResult {
   // Indices (into the input measurements, ascending) of the ranges rejected
   // as outliers; the answer uses the others.
   std::vector<int> outliers;
+  // One per input measurement when there is an answer (status ok or
+  // kAmbiguous, or after pass 1 with refine off); empty otherwise.
+  std::vector<EstimateRange> ranges;
+  // With odometry and refine on: both robots' refined poses at the N
+  // measurement times, (*refined_chains)[0] robot 1's in {1}, [1] robot 2's
+  // in {2}. Unset otherwise.
+  std::optional<std::array<std::vector<Pose2>, 2>> refined_chains;
+  // The robust loss the refinement used (Estimate adds kHuber when it
+  // rejected ranges without odometry); with RangeFactorsFromEstimate a
+  // backend rebuilds the same cost.
+  RobustLossType loss = RobustLossType::kNone;
+  double loss_scale = 2.0;
 };
 
 EstimateResult Estimate(const EstimationProblem& problem,

@@ -129,7 +129,7 @@ struct TwoRobotSimulation {
   Pose2 relative_pose;
   // The estimation input: measurements[i].u / .v are the robots'
   // dead-reckoned positions (in {1} / {2}), .range the noisy distance,
-  // .sigma = range_sigma; has_odometry = true, odometry.chains[robot].poses
+  // .sigma = range_sigma; odometry set, odometry->chains[robot].poses
   // (robot 0: robot 1, robot 1: robot 2) are the dead-reckoned poses at the
   // measurement times and odometry.chains[robot].increment_covariances the
   // first-order covariances of the N - 1 increments between them (see
