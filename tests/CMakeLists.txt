@@ -40,6 +40,7 @@ target_include_directories(chain_refinement_test
                            PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
 
 add_subdirectory(cli)
+add_subdirectory(readme)
 add_subdirectory(tools)
 add_subdirectory(examples)
 # The pipeline's stages are internal to the solvers library.

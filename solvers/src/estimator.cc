@@ -2,7 +2,10 @@
 // (docs/pipeline.md, docs/architecture.md). Each stage lives in its own file.
 #include "rangepose/solvers/estimator.h"
 
+#include <algorithm>
+#include <cmath>
 #include <utility>
+#include <vector>
 
 #include "diagnosis.h"
 #include "initialization.h"
@@ -12,6 +15,7 @@
 #include "rangepose/core/range_model.h"
 #include "refinement.h"
 #include "stopwatch.h"
+#include "tunables.h"
 
 namespace rangepose {
 namespace {
@@ -72,6 +76,111 @@ void RefineAndDiagnose(const EstimationProblem& problem,
   stage.cost = result->cost;
   stage.seconds = clock.Seconds();
   result->stages.push_back(stage);
+}
+
+// Stages 3-7 on `problem` (after the outlier stage), appended to `result`.
+void SolveFromInitialization(const EstimationProblem& input_problem,
+                             const EstimatorOptions& options,
+                             const internal::Readmission* readmission,
+                             EstimateResult* out) {
+  EstimateResult& result = *out;
+  const EstimationProblem* problem = &input_problem;
+  // A robust loss needs independent ranges; a diagonal covariance becomes
+  // sigmas.
+  result.status = CheckLossNeedsIndependentRanges(*problem, options);
+  if (!result.status.ok()) return;
+  EstimationProblem independent;
+  if (problem->range_covariance.has_value() &&
+      options.loss != RobustLossType::kNone) {
+    independent = internal::WithIndependentRanges(*problem);
+    problem = &independent;
+  }
+
+  // 3. Initialization (pass 1).
+  result.status = internal::InitializePose(*problem, options, &result.stages);
+  if (!result.status.ok()) return;
+  result.pose = result.stages.back().pose;
+  result.cost = result.stages.back().cost;
+
+  // 4. Second pass: the odometry uncertainty relinearised.
+  if (problem->odometry.has_value() && options.second_pass) {
+    EstimateStage stage;
+    if (internal::SecondPass(*problem, options, result.pose, &stage)) {
+      result.pose = stage.pose;
+      result.cost = stage.cost;
+      result.stages.push_back(std::move(stage));
+    }
+  }
+
+  // 5-7. Refinement, uncertainty, diagnosis.
+  result.loss = options.loss;
+  if (options.refine) {
+    RefineAndDiagnose(*problem, options, readmission, &result);
+  }
+}
+
+bool HasAnswer(const EstimateResult& result) {
+  return result.status.ok() || result.status.code() == StatusCode::kAmbiguous;
+}
+
+// The rejected ranges that the answer does not predict within `bound`
+// standard deviations: |r| / sqrt(1 + g^T P g), g = dr/d(x, y, theta).
+std::vector<int> StillRejected(const EstimationProblem& input,
+                               const EstimateResult& result, double bound) {
+  const std::vector<double> sigmas = internal::RangeSigmas(input);
+  const double relative[3] = {result.pose.x, result.pose.y, result.pose.theta};
+  std::vector<int> still;
+  for (int i : result.outliers) {
+    const RangeMeasurement& m = input.measurements[i];
+    Eigen::Vector2d u = m.u, v = m.v;
+    if (result.refined_chains) {
+      u = (*result.refined_chains)[0][i].translation();
+      v = (*result.refined_chains)[1][i].translation();
+    }
+    const RangeResidualTerms t = EvaluateRangeResidual(
+        relative, u.x(), u.y(), v.x(), v.y(), m.range, 1.0 / sigmas[i]);
+    const Eigen::Vector3d g(t.nx, t.ny, t.DThetaRelative());
+    const double h = result.has_covariance ? g.dot(result.covariance * g) : 0;
+    if (!(std::abs(t.residual) <= bound * std::sqrt(1.0 + std::max(h, 0.0)))) {
+      still.push_back(i);
+    }
+  }
+  return still;
+}
+
+// `input` without the ranges `rejected` (ascending): dropped without
+// odometry; with odometry kept in the chains with a negligible weight, as
+// the outlier stage does.
+EstimationProblem WithoutRanges(const EstimationProblem& input,
+                                const std::vector<int>& rejected) {
+  EstimationProblem kept = input;
+  if (rejected.empty()) return kept;
+  const std::vector<double> sigmas = internal::RangeSigmas(input);
+  if (!input.odometry) {
+    kept.measurements.clear();
+    kept.range_covariance.reset();
+    size_t next = 0;
+    for (size_t i = 0; i < input.measurements.size(); ++i) {
+      if (next < rejected.size() && rejected[next] == static_cast<int>(i)) {
+        ++next;
+        continue;
+      }
+      kept.measurements.push_back(input.measurements[i]);
+      kept.measurements.back().sigma = sigmas[i];
+    }
+    return kept;
+  }
+  kept.range_covariance.reset();
+  double largest = 0.0;
+  for (size_t i = 0; i < sigmas.size(); ++i) {
+    kept.measurements[i].sigma = sigmas[i];
+    largest = std::max(largest, sigmas[i]);
+  }
+  for (int i : rejected) {
+    kept.measurements[i].sigma =
+        internal::tunables::kRejectedSigmaFactor * largest;
+  }
+  return kept;
 }
 
 // Each input range's whitened residual at the answer, and its inlier flag.
@@ -149,37 +258,33 @@ EstimateResult Estimate(const EstimationProblem& given,
     }
   }
 
-  // A robust loss needs independent ranges; a diagonal covariance becomes
-  // sigmas.
-  result.status = CheckLossNeedsIndependentRanges(*problem, options);
-  if (!result.status.ok()) return result;
-  EstimationProblem independent;
-  if (problem->range_covariance.has_value() &&
-      options.loss != RobustLossType::kNone) {
-    independent = internal::WithIndependentRanges(*problem);
-    problem = &independent;
-  }
+  SolveFromInitialization(*problem, options, outliers.readmission.get(),
+                          &result);
 
-  // 3. Initialization (pass 1).
-  result.status = internal::InitializePose(*problem, options, &result.stages);
-  if (!result.status.ok()) return result;
-  result.pose = result.stages.back().pose;
-  result.cost = result.stages.back().cost;
-
-  // 4. Second pass: the odometry uncertainty relinearised.
-  if (problem->odometry.has_value() && options.second_pass) {
-    EstimateStage stage;
-    if (internal::SecondPass(*problem, options, result.pose, &stage)) {
-      result.pose = stage.pose;
-      result.cost = stage.cost;
-      result.stages.push_back(std::move(stage));
+  // 8. Final readmission of the ranges the answer predicts well.
+  if (outliers.ran && options.refine && options.readmission_sigmas > 0.0) {
+    for (int round = 0; round < internal::tunables::kReadmissionRounds;
+         ++round) {
+      if (result.outliers.empty() || !HasAnswer(result)) break;
+      const std::vector<int> still =
+          StillRejected(input, result, options.readmission_sigmas);
+      if (still.size() == result.outliers.size()) break;
+      EstimatorOptions again = options;
+      again.loss = input_options.loss;
+      if (input_options.loss == RobustLossType::kNone &&
+          ((!input.odometry && !still.empty()) ||
+           (input.odometry && outliers.needs_robust_loss))) {
+        again.loss = RobustLossType::kHuber;
+      }
+      const EstimationProblem kept = WithoutRanges(input, still);
+      EstimateResult next;
+      next.loss_scale = input_options.loss_scale;
+      next.stages.push_back(outliers.stage);
+      next.outliers = still;
+      SolveFromInitialization(kept, again, nullptr, &next);
+      if (!HasAnswer(next)) break;  // keep the previous answer
+      result = std::move(next);
     }
-  }
-
-  // 5-7. Refinement, uncertainty, diagnosis.
-  result.loss = options.loss;
-  if (options.refine) {
-    RefineAndDiagnose(*problem, options, outliers.readmission.get(), &result);
   }
   DescribeRanges(input, &result);
   return result;

@@ -52,6 +52,9 @@ bool EstimatorOptions::IsValid(std::string* error) const {
         std::isfinite(rigid_formation_sigmas))) {
     return fail("rigid_formation_sigmas must be finite and >= 0");
   }
+  if (!(readmission_sigmas >= 0.0 && std::isfinite(readmission_sigmas))) {
+    return fail("readmission_sigmas must be finite and >= 0");
+  }
   if (!(relative_pose_tolerance >= 0.0)) {
     return fail("relative_pose_tolerance must be >= 0");
   }

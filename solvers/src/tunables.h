@@ -95,6 +95,10 @@ constexpr double kNamedDirectionShare = 0.9;
 // same answer and are not reported.
 constexpr double kSameAnswerSigmas = 3.0;
 
+// --- Final readmission (estimator.cc) ---
+// Rounds of readmission and re-solving after the refinement.
+constexpr int kReadmissionRounds = 3;
+
 }  // namespace tunables
 }  // namespace internal
 }  // namespace rangepose

@@ -13,6 +13,8 @@
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -761,6 +763,85 @@ TEST_F(CliTest, UsageErrorsExitWithTwo) {
     ExpectStatus(Run(std::string("--init=linear --refine=") + refine +
                      " --input=" + four_path),
                  2, "error", "need at least 5");
+  }
+}
+
+// The usage of --help and of README.md name exactly the flags the program
+// defines (the DEFINE_* lines of cli/rangepose_main.cc, plus --help and
+// --version), and README.md's output sample names every field and stage of
+// the program's real output.
+std::string SourceDir() {
+  const char* dir = std::getenv("RANGEPOSE_SOURCE_DIR");
+  return dir != nullptr ? dir : kExamples + "/../..";
+}
+
+std::set<std::string> FlagNames(const std::string& text) {
+  std::set<std::string> names;
+  const std::regex flag("--([a-z_]+)");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), flag);
+       it != std::sregex_iterator(); ++it) {
+    names.insert((*it)[1]);
+  }
+  return names;
+}
+
+// The text from `begin` up to `end` (exclusive); empty when not found.
+std::string Between(const std::string& text, const std::string& begin,
+                    const std::string& end) {
+  const size_t a = text.find(begin);
+  if (a == std::string::npos) return "";
+  const size_t b = text.find(end, a + begin.size());
+  return b == std::string::npos ? "" : text.substr(a, b - a);
+}
+
+TEST_F(CliTest, UsageAndReadmeMatchTheProgram) {
+  const std::string source = ReadFile(SourceDir() + "/cli/rangepose_main.cc");
+  const std::string readme = ReadFile(SourceDir() + "/README.md");
+  ASSERT_FALSE(source.empty());
+  ASSERT_FALSE(readme.empty());
+  std::set<std::string> defined = {"help", "version"};
+  const std::regex define("DEFINE_[a-z0-9]+\\(([a-z_]+),");
+  for (auto it = std::sregex_iterator(source.begin(), source.end(), define);
+       it != std::sregex_iterator(); ++it) {
+    defined.insert((*it)[1]);
+  }
+  ASSERT_GE(defined.size(), 10u);
+
+  const RunResult help = Run("--help");
+  ASSERT_EQ(help.exit_code, 0);
+  const std::string usage = Between(help.out, "Usage: rangepose", "\n\n");
+  ASSERT_FALSE(usage.empty()) << help.out;
+  EXPECT_EQ(FlagNames(usage), defined) << usage;
+  for (const std::string& name : defined) {
+    if (name == "help" || name == "version") continue;
+    // gflags' own list of flags in --help.
+    EXPECT_NE(help.out.find("-" + name), std::string::npos) << name;
+  }
+
+  const std::string readme_usage =
+      Between(readme, "```\nrangepose --input", "```\n");
+  ASSERT_FALSE(readme_usage.empty());
+  EXPECT_EQ(FlagNames(readme_usage), defined) << readme_usage;
+  for (const std::string& name : defined) {
+    EXPECT_NE(readme.find("`--" + name), std::string::npos)
+        << "README.md does not describe --" << name;
+  }
+
+  // The output sample.
+  const std::string sample =
+      Between(readme, "```json\n{\n  \"status\": \"ok\"", "```\n");
+  ASSERT_FALSE(sample.empty());
+  const RunResult run = Run("--input=" + kExamples + "/two_robots.json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json out = json::parse(run.out);
+  for (auto it = out.begin(); it != out.end(); ++it) {
+    EXPECT_NE(sample.find("\"" + it.key() + "\":"), std::string::npos)
+        << "README.md's output sample lacks \"" << it.key() << "\"";
+  }
+  for (const json& stage : out["stages"]) {
+    const std::string name = stage["name"].get<std::string>();
+    EXPECT_NE(sample.find("\"name\": \"" + name + "\""), std::string::npos)
+        << "README.md's output sample lacks stage " << name;
   }
 }
 

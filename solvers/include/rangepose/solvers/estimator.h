@@ -99,6 +99,15 @@ struct EstimatorOptions {
   // refit = kGaussNewton (SD-WLS runs on the inliers right after, so an
   // SD-WLS refit would duplicate that work).
   OutlierRejectionOptions outlier_rejection = DefaultOutlierRejection();
+  // Final readmission: after the refinement, a rejected range goes back in
+  // when the answer predicts it within this many standard deviations (its
+  // sigma and the answer's own uncertainty at it), and the answer is solved
+  // again (at most 3 rounds); when every rejected range is back, the answer
+  // is the all-ranges one, without the added robust loss. RANSAC judges
+  // ranges at rough poses and so also rejects some clean ones (a few per
+  // thousand); at the refined answer a clean range is beyond 4.5 sigma with
+  // probability 7e-6. 0 turns it off. Default 4.5.
+  double readmission_sigmas = 4.5;
   // Pass 1. Default kSdWls (the global optimum of (13)).
   InitializerType initializer = InitializerType::kSdWls;
   Pose2 initial_pose;  // used with kGiven.
