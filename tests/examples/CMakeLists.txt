@@ -29,3 +29,17 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/mrclam.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/upf_rpe.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/two_robot_experiment.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/outlier_evaluation.cmake)
+
+if(TARGET clean_rejection)
+  # The clean-data measurement, short, with its targets checked (fixed
+  # seeds); the full one is 1000 trials per N (README, docs/pipeline.md).
+  add_test(NAME example_clean_rejection_short
+           COMMAND clean_rejection --trials=100 --sizes=8,30,100 --check)
+  add_test(NAME example_clean_rejection_odometry_short
+           COMMAND clean_rejection --trials=20 --sizes=8,30,100 --odometry
+                   --check)
+  add_test(NAME example_clean_rejection_bad_flag
+           COMMAND clean_rejection --sizes=2)
+  set_tests_properties(example_clean_rejection_bad_flag PROPERTIES
+    WILL_FAIL TRUE)
+endif()
