@@ -22,9 +22,12 @@
 //
 // Usage:
 //   rangepose::EstimationProblem problem;
-//   problem.measurements = ...;            // u, v, range, sigma
+//   problem.measurements = ...;            // range, sigma (and u, v)
+//   problem.odometry = odometry;           // optional: u, v from its poses
 //   rangepose::EstimateResult r = rangepose::Estimate(problem);
-//   if (r.status.ok()) use(r.pose, r.covariance);
+//   if (r.status.ok()) use(r.pose, r.covariance, r.ranges, r.refined_chains);
+// The outlier stage's decision and the loss go to a backend's own graph
+// with RangeFactorsFromEstimate (slam_factors.h).
 #ifndef RANGEPOSE_SOLVERS_ESTIMATOR_H_
 #define RANGEPOSE_SOLVERS_ESTIMATOR_H_
 
