@@ -76,6 +76,7 @@ Input (JSON, metres and radians; the answer is frame {2} in frame {1}):
   {"measurements": [
      {"u": [x, y], "v": [x, y], "range": d, "sigma": s}, ...],    N >= 3
    "range_covariance": [[...N x N...]]}    optional; replaces the sigmas
+                                 (leave them out, or sqrt of its diagonal)
   u: robot 1's position in frame {1}; v: robot 2's position in frame {2};
   range: measured distance; sigma: its standard deviation.
   A measurement may give "pose1": [x, y, theta] (robot 1 in {1}) instead of
