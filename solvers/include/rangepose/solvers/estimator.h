@@ -22,9 +22,12 @@
 //
 // Usage:
 //   rangepose::EstimationProblem problem;
-//   problem.measurements = ...;            // u, v, range, sigma
+//   problem.measurements = ...;            // range, sigma (and u, v)
+//   problem.odometry = odometry;           // optional: u, v from its poses
 //   rangepose::EstimateResult r = rangepose::Estimate(problem);
-//   if (r.status.ok()) use(r.pose, r.covariance);
+//   if (r.status.ok()) use(r.pose, r.covariance, r.ranges, r.refined_chains);
+// The outlier stage's decision and the loss go to a backend's own graph
+// with RangeFactorsFromEstimate (slam_factors.h).
 #ifndef RANGEPOSE_SOLVERS_ESTIMATOR_H_
 #define RANGEPOSE_SOLVERS_ESTIMATOR_H_
 
@@ -32,6 +35,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,12 +56,20 @@ struct OdometryData {
   std::array<OdometryChain, 2> chains;
 };
 
+// The input. Optional data are std::optional: set means used, so nothing
+// can be filled in and silently ignored.
 struct EstimationProblem {
+  // range and sigma of each range, and, without odometry, the positions u
+  // and v. With odometry, u and v are taken from the odometry poses: leave
+  // them zero (or equal to the poses' positions; anything else is
+  // kInvalidArgument).
   std::vector<RangeMeasurement> measurements;
-  bool has_range_covariance = false;
-  Eigen::MatrixXd range_covariance;  // N x N, replaces the sigmas when set.
-  bool has_odometry = false;
-  OdometryData odometry;
+  // N x N covariance of the ranges (m^2); when set it replaces the sigmas,
+  // which must then be left 0 or equal sqrt of its diagonal.
+  std::optional<Eigen::MatrixXd> range_covariance;
+  // Both robots' poses at the N measurement times and their odometry
+  // covariances; when set, the refinement estimates the pose chains too.
+  std::optional<OdometryData> odometry;
 };
 
 // The caller's own initializer.
@@ -90,6 +102,15 @@ struct EstimatorOptions {
   // refit = kGaussNewton (SD-WLS runs on the inliers right after, so an
   // SD-WLS refit would duplicate that work).
   OutlierRejectionOptions outlier_rejection = DefaultOutlierRejection();
+  // Final readmission: after the refinement, a rejected range goes back in
+  // when the answer predicts it within this many standard deviations (its
+  // sigma and the answer's own uncertainty at it), and the answer is solved
+  // again (at most 3 rounds); when every rejected range is back, the answer
+  // is the all-ranges one, without the added robust loss. RANSAC judges
+  // ranges at rough poses and so also rejects some clean ones (a few per
+  // thousand); at the refined answer a clean range is beyond 4.5 sigma with
+  // probability 7e-6. 0 turns it off. Default 4.5.
+  double readmission_sigmas = 4.5;
   // Pass 1. Default kSdWls (the global optimum of (13)).
   InitializerType initializer = InitializerType::kSdWls;
   Pose2 initial_pose;  // used with kGiven.
@@ -188,6 +209,16 @@ struct EstimateMinimum {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
 };
 
+// One input range at the answer.
+struct EstimateRange {
+  // (|p + C v - u| - z) / sigma at the answer, with u, v from the refined
+  // chains when odometry is given; sigma is the range's own (sqrt of the
+  // range_covariance's diagonal when that is given).
+  double whitened_residual = 0.0;
+  // false when rejected as an outlier (then also listed in `outliers`).
+  bool inlier = true;
+};
+
 struct EstimateResult {
   Status status;
   Pose2 pose;  // the final answer (frame {2} in frame {1})
@@ -211,6 +242,18 @@ struct EstimateResult {
   // Indices (into the input measurements, ascending) of the ranges rejected
   // as outliers; the answer uses the others.
   std::vector<int> outliers;
+  // One per input measurement when there is an answer (status ok or
+  // kAmbiguous, or after pass 1 with refine off); empty otherwise.
+  std::vector<EstimateRange> ranges;
+  // With odometry and refine on: both robots' refined poses at the N
+  // measurement times, (*refined_chains)[0] robot 1's in {1}, [1] robot 2's
+  // in {2}. Unset otherwise.
+  std::optional<std::array<std::vector<Pose2>, 2>> refined_chains;
+  // The robust loss the refinement used (Estimate adds kHuber when it
+  // rejected ranges without odometry); with RangeFactorsFromEstimate a
+  // backend rebuilds the same cost.
+  RobustLossType loss = RobustLossType::kNone;
+  double loss_scale = 2.0;
 };
 
 EstimateResult Estimate(const EstimationProblem& problem,
