@@ -631,6 +631,74 @@ PYBIND11_MODULE(_rangepose, m) {
           },
           "Indices (ascending) of the ranges rejected as outliers.")
       .def_property_readonly(
+          "whitened_residuals",
+          [](const EstimatePyResult& r) {
+            py::array_t<double> out(
+                static_cast<py::ssize_t>(r.result.ranges.size()));
+            double* p = out.mutable_data();
+            for (std::size_t k = 0; k < r.result.ranges.size(); ++k) {
+              p[k] = r.result.ranges[k].whitened_residual;
+            }
+            return out;
+          },
+          "N values (|p + C v - u| - z) / sigma at the answer, one per input "
+          "range (u, v from the refined chains with odometry); empty when "
+          "there is no answer.")
+      .def_property_readonly(
+          "inliers",
+          [](const EstimatePyResult& r) {
+            py::array_t<bool> out(
+                static_cast<py::ssize_t>(r.result.ranges.size()));
+            bool* p = out.mutable_data();
+            for (std::size_t k = 0; k < r.result.ranges.size(); ++k) {
+              p[k] = r.result.ranges[k].inlier;
+            }
+            return out;
+          },
+          "N booleans: False for the ranges rejected as outliers.")
+      .def_property_readonly(
+          "refined_poses",
+          [](const EstimatePyResult& r) -> py::object {
+            if (!r.result.refined_chains) return py::none();
+            py::list chains;
+            for (const std::vector<Pose2>& chain : *r.result.refined_chains) {
+              py::array_t<double> out({static_cast<py::ssize_t>(chain.size()),
+                                       static_cast<py::ssize_t>(3)});
+              auto a = out.mutable_unchecked<2>();
+              for (std::size_t k = 0; k < chain.size(); ++k) {
+                const auto i = static_cast<py::ssize_t>(k);
+                a(i, 0) = chain[k].x;
+                a(i, 1) = chain[k].y;
+                a(i, 2) = chain[k].theta;
+              }
+              chains.append(out);
+            }
+            return py::tuple(chains);
+          },
+          "With odometry and refine: (pose1, pose2), each robot's refined "
+          "poses at the N range times (N x 3, robot 1 in {1}, robot 2 in "
+          "{2}); None otherwise.")
+      .def_property_readonly(
+          "loss",
+          [](const EstimatePyResult& r) -> py::object {
+            switch (r.result.loss) {
+              case RobustLossType::kHuber:
+                return py::str("huber");
+              case RobustLossType::kCauchy:
+                return py::str("cauchy");
+              case RobustLossType::kNone:
+                break;
+            }
+            return py::none();
+          },
+          "The robust loss the refinement used (None, \"huber\" or "
+          "\"cauchy\"; the pipeline adds Huber when it rejected ranges "
+          "without odometry).")
+      .def_property_readonly(
+          "loss_scale",
+          [](const EstimatePyResult& r) { return r.result.loss_scale; },
+          "Scale of `loss`, in sigmas.")
+      .def_property_readonly(
           "stages", [](const EstimatePyResult& r) { return r.result.stages; },
           "The pipeline's stages in the order run.")
       .def_property_readonly(

@@ -80,3 +80,45 @@ def test_sdwls_result_fields(instance):
     assert r.stationary_points[0, 3] == r.cost
     assert r.num_complex_solutions == 28
     assert "SdWlsResult" in repr(r)
+
+
+def test_per_range_outputs_against_direct_evaluation():
+    _, u, v, z, s = make_instance(12, n=12)
+    z = z.copy()
+    z[5] += 3.0  # a gross outlier
+    r = rangepose.estimate(z, s, u=u, v=v)
+    assert r.status == "ok"
+    assert list(r.outliers) == [5]
+    assert list(np.flatnonzero(~r.inliers)) == [5]
+    x, y, th = r.pose
+    c, sn = np.cos(th), np.sin(th)
+    predicted = np.linalg.norm(
+        np.array([x, y]) + v @ np.array([[c, -sn], [sn, c]]).T - u, axis=1)
+    assert np.allclose(r.whitened_residuals, (predicted - z) / s,
+                       rtol=1e-9, atol=1e-9)
+    assert abs(r.whitened_residuals[5]) > 30
+    assert r.refined_poses is None
+    assert r.loss == "huber"  # added because a range was rejected
+    assert r.loss_scale == 2.0
+
+
+def test_refined_poses_with_odometry():
+    from conftest import make_odometry_instance
+    _, kw = make_odometry_instance(3, n=40)
+    r = rangepose.estimate(**kw)
+    assert r.status in ("ok", "ambiguous"), r.message
+    pose1, pose2 = r.refined_poses
+    assert pose1.shape == pose2.shape == (40, 3)
+    # The first pose defines each robot's frame.
+    assert np.allclose(pose1[0], 0.0) and np.allclose(pose2[0], 0.0)
+    # Residuals use the refined chains' positions.
+    x, y, th = r.pose
+    c, sn = np.cos(th), np.sin(th)
+    predicted = np.linalg.norm(
+        np.array([x, y]) + pose2[:, :2] @ np.array([[c, -sn], [sn, c]]).T -
+        pose1[:, :2], axis=1)
+    assert np.allclose(r.whitened_residuals,
+                       (predicted - kw["ranges"]) / kw["sigmas"],
+                       rtol=1e-9, atol=1e-9)
+    assert r.inliers.all()
+    assert r.loss is None

@@ -117,8 +117,8 @@ TEST(OdometryResidualTest, PassesGradientCheckerAndMatchesAutodiff) {
 
     std::vector<const ceres::Manifold*> manifolds = {&manifold, &manifold};
     // Probe's ProbeResults would hold Eigen heap objects allocated inside
-    // libceres; with RANGEPOSE_AVX2 this code frees them with another
-    // alignment scheme (crash), so only the verdict is read.
+    // libceres; with different vectorisation flags this code could free them
+    // with another alignment scheme (crash), so only the verdict is read.
     ceres::NumericDiffOptions options;
     options.ridders_relative_initial_step_size = 1e-4;  // See range tests.
     ceres::GradientChecker checker(cost.get(), &manifolds, options);

@@ -131,8 +131,8 @@ void ExpectPassesGradientCheck(const ceres::CostFunction& cost,
     ceres::NumericDiffOptions options;
     options.ridders_relative_initial_step_size = 1e-4;
     // Probe's ProbeResults would hold Eigen heap objects allocated inside
-    // libceres; with RANGEPOSE_AVX2 this code frees them with another
-    // alignment scheme (crash), so only the verdict is read.
+    // libceres; with different vectorisation flags this code could free them
+    // with another alignment scheme (crash), so only the verdict is read.
     ceres::GradientChecker checker(&cost, with_manifold ? &manifolds : nullptr,
                                    options);
     EXPECT_TRUE(checker.Probe(blocks.data(), 1e-7, nullptr));
