@@ -25,6 +25,16 @@ bool InRange(double value, double lo, double hi) {
   return value >= lo && value <= hi;
 }
 
+// The message for a range or sigma outside [kMinLength, kMaxLength]; built
+// only on failure (validation allocates nothing per measurement).
+Status OutOfBounds(size_t i, const char* name, double value) {
+  return Status::InvalidArgument(
+      Field(i, name) + ": must be between " + FormatNumber(kMinLength) +
+      " and " + FormatNumber(kMaxLength) + " m (got " + FormatNumber(value) +
+      "): the solvers square it and divide by it, so such a value would "
+      "overflow or underflow; check the units (metres)");
+}
+
 }  // namespace
 
 Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
@@ -35,18 +45,13 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
         " measurements, need at least " + std::to_string(min_measurements) +
         " (3 determine the pose up to a finite set, more make it unique)");
   }
-  const std::string bounds = "between " + FormatNumber(kMinLength) + " and " +
-                             FormatNumber(kMaxLength) + " m (got ";
-  const std::string units =
-      "): the solvers square it and divide by it, so such a value would "
-      "overflow or underflow; check the units (metres)";
   for (size_t i = 0; i < measurements.size(); ++i) {
     const RangeMeasurement& m = measurements[i];
     for (int k = 1; k <= 2; ++k) {
       const Eigen::Vector2d& p = k == 1 ? m.u : m.v;
       const char* name = k == 1 ? "u" : "v";
-      const std::string what = k == 1 ? "robot 1's position in frame {1}"
-                                      : "robot 2's position in frame {2}";
+      const char* what = k == 1 ? "robot 1's position in frame {1}"
+                                : "robot 2's position in frame {2}";
       if (!p.allFinite()) {
         return Status::InvalidArgument(
             Field(i, name) + ": must be finite (got " + FormatVector(p) +
@@ -67,8 +72,7 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
           "before calling");
     }
     if (!InRange(m.range, kMinLength, kMaxLength)) {
-      return Status::InvalidArgument(Field(i, "range") + ": must be " + bounds +
-                                     FormatNumber(m.range) + units);
+      return OutOfBounds(i, "range", m.range);
     }
     if (!check_sigma) continue;
     if (!std::isfinite(m.sigma) || !(m.sigma > 0.0)) {
@@ -78,8 +82,7 @@ Status ValidateMeasurements(const std::vector<RangeMeasurement>& measurements,
           "): the standard deviation of the range noise in metres");
     }
     if (!InRange(m.sigma, kMinLength, kMaxLength)) {
-      return Status::InvalidArgument(Field(i, "sigma") + ": must be " + bounds +
-                                     FormatNumber(m.sigma) + units);
+      return OutOfBounds(i, "sigma", m.sigma);
     }
   }
   return Status::Ok();

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "../../globalinit/src/sdwls_kernel.h"
+#include "rangepose/core/validation.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/testing/instances.h"
@@ -76,6 +77,45 @@ TEST(AllocationTest, SolveSdWlsMakesNoLargeAllocation) {
                 n, counter.count(), g_largest.load());
     EXPECT_LT(g_largest.load(), size_t{128} * 1024) << "N " << n;
   }
+}
+
+// Validation of valid input allocates nothing: its messages are built only
+// on failure.
+TEST(AllocationTest, ValidationMakesNoAllocation) {
+  testing::InstanceOptions opt;
+  opt.num_measurements = 1000;
+  const testing::Instance inst = testing::GenerateInstance(opt, 11);
+  const Counter counter;
+  EXPECT_TRUE(ValidateMeasurements(inst.measurements).ok());
+  EXPECT_TRUE(ValidateMeasurements(inst.measurements, 3, false).ok());
+  EXPECT_TRUE(CheckRotationObservable(inst.measurements).ok());
+  EXPECT_EQ(counter.count(), 0);
+  // The messages are still there on failure.
+  std::vector<RangeMeasurement> bad(inst.measurements);
+  bad[7].sigma = 1e20;
+  EXPECT_EQ(ValidateMeasurements(bad).message().rfind(
+                "measurements[7].sigma: must be between ", 0),
+            0u)
+      << ValidateMeasurements(bad).message();
+}
+
+// SolveSdWls makes no per-measurement allocation: N = 1000 allocates about
+// as often as N = 10 (the 2N validation strings are gone).
+TEST(AllocationTest, SolveSdWlsAllocationsDoNotGrowWithN) {
+  long counts[2];
+  const int sizes[2] = {10, 1000};
+  for (int k = 0; k < 2; ++k) {
+    testing::InstanceOptions opt;
+    opt.num_measurements = sizes[k];
+    const testing::Instance inst = testing::GenerateInstance(opt, 13);
+    ASSERT_TRUE(SolveSdWls(inst.measurements).status.ok());
+    const Counter counter;
+    ASSERT_TRUE(SolveSdWls(inst.measurements).status.ok());
+    counts[k] = counter.count();
+  }
+  std::printf("[ allocations ] N = 10: %ld, N = 1000: %ld\n", counts[0],
+              counts[1]);
+  EXPECT_LT(counts[1], counts[0] + 20);
 }
 
 }  // namespace
