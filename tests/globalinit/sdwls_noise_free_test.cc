@@ -220,10 +220,9 @@ TEST_P(NoiseFreeSweepTest, ReturnsTruthWithZeroCost) {
 // Exact ranges with sigma > 0: (13) at the truth is sum-positive (eq. 21's
 // -R_ii), so the truth is not its minimum. The solver's answer must be the
 // minimum: stationary by finite differences, below (13) at the truth, and
-// O(sigma^2) from the truth.
+// O(sigma^2) from the truth (N = 3: at one of its zero-cost points).
 TEST_P(NoiseFreeSweepTest, ExactRangesWithSigmaGiveTheMinimumOf13) {
   const SweepCase c = GetParam();
-  if (c.n == 3) GTEST_SKIP() << "N = 3: the minima have zero cost anyway";
   double worst_offset = 0.0;
   for (int k = 0; k < std::min(c.seeds, 10); ++k) {
     const uint64_t seed = 920000 + 100 * static_cast<uint64_t>(c.n) + k;
