@@ -217,9 +217,9 @@ TEST_P(NoiseFreeSweepTest, ReturnsTruthWithZeroCost) {
   EXPECT_EQ(failures, 0);
 }
 
-// Exact ranges with sigma > 0: (13) at the truth is sum-positive (eq. 21's
-// -R_ii), so the truth is not its minimum. The solver's answer must be the
-// minimum: stationary by finite differences, below (13) at the truth, and
+// Exact ranges with sigma > 0: (13) at the truth is positive (eq. 21
+// subtracts R_ii), so the truth is not its minimum. The solver's answer must be
+// the minimum: stationary by finite differences, below (13) at the truth, and
 // O(sigma^2) from the truth (N = 3: at one of its zero-cost points).
 TEST_P(NoiseFreeSweepTest, ExactRangesWithSigmaGiveTheMinimumOf13) {
   const SweepCase c = GetParam();
