@@ -15,6 +15,10 @@ add_library(rangepose_solvers STATIC
   src/refinement_problem.cc
   src/slam_factors.cc
   src/start_selection.cc
+  src/team_estimator.cc
+  src/team_joint.cc
+  src/team_pairwise.cc
+  src/team_synchronization.cc
   src/uncertainty.cc
 )
 add_library(rangepose::solvers ALIAS rangepose_solvers)

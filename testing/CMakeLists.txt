@@ -9,7 +9,9 @@
 #   rangepose/testing/two_robot_simulation.h
 #                                          the two-robot wheel-odometry and
 #                                          range simulator (rangepose::sim)
-add_library(rangepose_testing STATIC src/two_robot_simulation.cc)
+#   rangepose/testing/team_simulation.h    its M-robot version (rangepose::sim)
+add_library(rangepose_testing STATIC src/team_simulation.cc
+  src/two_robot_simulation.cc)
 add_library(rangepose::testing ALIAS rangepose_testing)
 target_include_directories(rangepose_testing PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include)

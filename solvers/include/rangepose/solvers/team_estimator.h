@@ -1,0 +1,204 @@
+// rangepose: every robot's frame of a team from inter-robot ranges and each
+// robot's odometry (docs/team.md).
+//
+// EstimateTeam() returns, for every robot, the pose of its odometry frame in
+// the reference robot's frame (metres, radians) with its marginal 3 x 3
+// covariance, and the joint covariance of all frames. In order:
+//   1. input checks;
+//   2. the two-robot pipeline (Estimate, estimator.h) for every pair with at
+//      least `min_pair_ranges` ranges (its own outlier rejection, SD-WLS
+//      initializer, second pass and refinement);
+//   3. cycle consistency: every triangle of pairwise answers is composed and
+//      tested against its first-order covariance; pairs that fail in more
+//      triangles than they pass are left out of the initial estimate;
+//   4. the initial team estimate: planar rotation synchronisation (the
+//      leading eigenvector of the M x M Hermitian matrix of pairwise
+//      headings), then translations by weighted linear least squares;
+//   5. one joint Ceres problem: all ranges between answered robots, every
+//      robot's odometry chain as pose blocks with odometry residuals, the
+//      frames as parameter blocks (the reference's held at the identity);
+//      a pair whose ranges do not fit the joint optimum (chi-square test)
+//      is dropped and the problem solved again;
+//   6. ambiguity: every alternative minimum of a pairwise answer is tried as
+//      a start of the joint problem; distinct joint minima that a
+//      likelihood-ratio test cannot reject are reported per robot;
+//   7. covariance (ceres::Covariance) and the observability check per robot.
+// Cost and memory are linear in the number of ranges and odometry nodes
+// (the joint problem is sparse), quadratic in the number of robots.
+//
+// Per robot status: ok; kAmbiguous (`minima` lists every near-optimal frame
+// with its covariance, best first); kUnobservable (no chain of pairs with
+// enough ranges connects the robot to the reference, or its covariance is
+// wider than max_standard_deviation: `lost_direction` names the direction).
+// The other robots are still answered. The overall status is
+// kInvalidArgument for bad input, else kUnobservable when any robot is,
+// else kAmbiguous when any robot is, else ok.
+//
+// Usage:
+//   rangepose::TeamProblem team;
+//   team.robots = {{"A", chain_a}, {"B", chain_b}, {"C", chain_c}};
+//   team.ranges.push_back({0, node_a, 1, node_b, range, sigma});
+//   rangepose::TeamResult r = rangepose::EstimateTeam(team);
+//   for (const auto& robot : r.robots)
+//     if (robot.status.ok()) use(robot.frame, robot.covariance);
+#ifndef RANGEPOSE_SOLVERS_TEAM_ESTIMATOR_H_
+#define RANGEPOSE_SOLVERS_TEAM_ESTIMATOR_H_
+
+#include <ceres/solver.h>
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
+#include "rangepose/globalinit/odometry.h"
+#include "rangepose/solvers/estimator.h"
+
+namespace rangepose {
+
+// One robot: a name and its odometry chain, the poses of its nodes in its
+// own odometry frame (node k is poses[k]; poses[0] is exact and defines the
+// frame) with the covariances of the increments between consecutive nodes
+// (globalinit/odometry.h). A single node (no increments) is allowed.
+struct TeamRobot {
+  std::string id;
+  OdometryChain odometry;
+};
+
+// A distance between node `node_a` of robot `robot_a` and node `node_b` of
+// robot `robot_b` (indices into TeamProblem::robots and their poses).
+struct TeamRange {
+  int robot_a = 0;
+  int node_a = 0;
+  int robot_b = 1;
+  int node_b = 0;
+  double range = 0.0;  // m, finite, > 0
+  double sigma = 0.0;  // m, finite, > 0
+};
+
+struct TeamProblem {
+  std::vector<TeamRobot> robots;  // M >= 2
+  std::vector<TeamRange> ranges;
+};
+
+struct TeamOptions {
+  // Index of the reference robot (its frame is the identity). Default 0.
+  int reference = 0;
+  // A pair is solved by the two-robot pipeline when it has at least this
+  // many ranges (>= 3). Pairs with fewer still enter the joint problem when
+  // both robots are connected to the reference otherwise. Default 6.
+  int min_pair_ranges = 6;
+  // Options of the pairwise Estimate calls. Default: EstimatorOptions().
+  EstimatorOptions pairwise;
+  // A triangle of pairwise answers is consistent when its composed error
+  // has Mahalanobis^2 below chi2_3^-1(cycle_probability). Default 0.999.
+  double cycle_probability = 0.999;
+  // The whitened range residuals of a pair in the joint optimum are tested
+  // against chi2_n^-1(pair_fit_probability) (n its ranges); the worst pair
+  // above is dropped and the problem solved again, as long as no robot
+  // loses its connection. 0 switches the test off. Default 0.9999.
+  double pair_fit_probability = 0.9999;
+  // As EstimatorOptions::ambiguity_probability, per robot, on the joint
+  // cost. 0 switches the check off. Default 0.99.
+  double ambiguity_probability = 0.99;
+  // As EstimatorOptions::max_standard_deviation, per robot (translation in
+  // units of the RMS range, heading in radians). Default 0.5.
+  double max_standard_deviation = 0.5;
+  // Start the joint problem from these frames (one per robot, pose of its
+  // frame in the reference's; the reference's is ignored) instead of the
+  // initial team estimate; pairwise answers are still computed for the
+  // ambiguity check. Empty (default): not used.
+  std::vector<Pose2> initial_frames;
+  // Marginal and joint covariances. Default true.
+  bool compute_covariance = true;
+  // Passed to ceres::Solve for the joint problem; defaults: sparse normal
+  // Cholesky, Levenberg-Marquardt, tolerances 1e-12, 200 iterations, one
+  // thread, silent.
+  ceres::Solver::Options solver_options = DefaultSolverOptions();
+
+  static ceres::Solver::Options DefaultSolverOptions();
+  bool IsValid(std::string* error) const;
+};
+
+// One minimum of the joint cost for one robot's frame.
+struct TeamMinimum {
+  Pose2 frame;
+  double cost = 0.0;  // joint cost 1/2 sum of squared whitened residuals
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+};
+
+struct TeamRobotResult {
+  std::string id;
+  // ok, kAmbiguous or kUnobservable (the message says why); the reference
+  // is ok with the identity and a zero covariance.
+  Status status;
+  Pose2 frame;  // its odometry frame in the reference's frame
+  bool has_covariance = false;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
+  // Best first; minima[0] is `frame`. One entry when ok, two or more when
+  // kAmbiguous, empty when kUnobservable without an estimate.
+  std::vector<TeamMinimum> minima;
+  // kUnobservable from a wide covariance: its widest direction (unit
+  // vector in (x / L, y / L, theta), L the RMS range). Zero otherwise.
+  Eigen::Vector3d lost_direction = Eigen::Vector3d::Zero();
+  int num_ranges = 0;  // ranges of this robot used in the joint problem
+  // Refined poses of its nodes in its own frame (empty when unanswered).
+  std::vector<Pose2> poses;
+};
+
+// One pair of robots (robot_a < robot_b).
+struct TeamPairResult {
+  int robot_a = 0;
+  int robot_b = 1;
+  int num_ranges = 0;
+  // The two-robot answer (frame b in frame a) when it was run.
+  bool solved = false;
+  Status pairwise_status;
+  Pose2 relative;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  std::vector<EstimateMinimum> minima;
+  // Triangles through this pair that passed / failed the cycle test.
+  int consistent_cycles = 0;
+  int inconsistent_cycles = 0;
+  bool used_in_initialization = false;
+  // Dropped from the joint problem by the pair fit test.
+  bool dropped = false;
+  // 1/2 sum of its squared whitened residuals at the joint optimum (before
+  // a drop), and the bound it was tested against.
+  double joint_cost = 0.0;
+  double fit_bound = 0.0;
+};
+
+struct TeamStage {
+  // "pairwise", "cycles", "synchronization", "joint" (one per solve),
+  // "ambiguity", "covariance".
+  std::string name;
+  double cost = 0.0;  // "joint": Ceres' final cost; 0 for the others
+  double seconds = 0.0;
+};
+
+struct TeamResult {
+  Status status;
+  int reference = 0;
+  std::vector<TeamRobotResult> robots;  // one per input robot, input order
+  std::vector<TeamPairResult> pairs;    // every pair with a range
+  std::vector<TeamStage> stages;
+  double cost = 0.0;   // final joint cost
+  int iterations = 0;  // Ceres iterations over all joint solves
+  // Joint covariance of all frames (3M x 3M, robot r at rows 3r..3r+2,
+  // order x, y, theta); rows of the reference and of robots without an
+  // estimate are zero. Set when has_joint_covariance.
+  bool has_joint_covariance = false;
+  Eigen::MatrixXd joint_covariance;
+  // The 3 x 3 cross-covariance of frames a and b (zero when unavailable).
+  Eigen::Matrix3d CrossCovariance(int a, int b) const;
+};
+
+TeamResult EstimateTeam(const TeamProblem& problem,
+                        const TeamOptions& options = TeamOptions());
+
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_SOLVERS_TEAM_ESTIMATOR_H_

@@ -1,0 +1,102 @@
+// Internal stages of EstimateTeam (team_estimator.h, docs/team.md).
+#ifndef RANGEPOSE_SOLVERS_SRC_TEAM_INTERNAL_H_
+#define RANGEPOSE_SOLVERS_SRC_TEAM_INTERNAL_H_
+
+#include <array>
+#include <vector>
+
+#include "rangepose/solvers/team_estimator.h"
+
+namespace rangepose {
+namespace internal {
+
+// --- team_pairwise.cc ---
+
+// The ranges of one pair, robot_a < robot_b (indices into problem.ranges).
+struct TeamPairRanges {
+  int robot_a = 0;
+  int robot_b = 1;
+  std::vector<int> ranges;
+};
+
+// Every pair with at least one range, in (a, b) order. O(ranges).
+std::vector<TeamPairRanges> GroupTeamPairs(const TeamProblem& problem);
+
+// The two-robot problem of one pair: ranges between the same two nodes are
+// merged (inverse-variance mean, which leaves the WLS cost's minimiser and
+// curvature unchanged); with odometry when a time-ordered subsequence of at
+// least min_ranges merged ranges exists (the chains' increments composed
+// between its nodes), otherwise the dead-reckoned positions alone.
+EstimationProblem PairProblem(const TeamProblem& problem,
+                              const TeamPairRanges& pair, int min_ranges);
+
+// Composed increment from node i to node j > i of a chain and its
+// first-order covariance (globalinit/odometry.h).
+void ComposeIncrements(const OdometryChain& chain, int i, int j,
+                       Pose2* increment, Eigen::Matrix3d* covariance);
+
+// Cycle test over every triangle of solved pairs not in `excluded`; sets
+// consistent_cycles / inconsistent_cycles. Returns the pairs to leave out
+// of the initial estimate (those failing more triangles than they pass,
+// worst first, never cutting a robot off). `pairs` indexes as
+// TeamResult::pairs.
+std::vector<bool> CycleConsistentPairs(int num_robots,
+                                       const std::vector<bool>& excluded,
+                                       double probability,
+                                       std::vector<TeamPairResult>* pairs);
+
+// Robots connected to `reference` through pairs with usable[p].
+std::vector<bool> ConnectedRobots(int num_robots, int reference,
+                                  const std::vector<TeamPairResult>& pairs,
+                                  const std::vector<bool>& usable);
+
+// --- team_synchronization.cc ---
+
+// Frames of the robots in `connected` from the pairs with usable[p]:
+// rotations by the eigenvector method, translations by weighted linear
+// least squares (docs/team.md). Others are left at the identity.
+Status SynchronizeFrames(int num_robots, int reference,
+                         const std::vector<bool>& connected,
+                         const std::vector<TeamPairResult>& pairs,
+                         const std::vector<bool>& usable,
+                         std::vector<Pose2>* frames);
+
+// --- team_joint.cc ---
+
+// The state of the joint problem: frames and every robot's node poses.
+struct TeamState {
+  std::vector<std::array<double, 3>> frames;
+  std::vector<std::vector<std::array<double, 3>>> poses;
+  double cost = 0.0;
+};
+
+// What enters the joint problem.
+struct TeamJointSetup {
+  int reference = 0;
+  std::vector<bool> active_robots;
+  std::vector<bool> active_ranges;  // per problem.ranges
+};
+
+// Dead-reckoned poses and the given frames.
+TeamState InitialTeamState(const TeamProblem& problem,
+                           const std::vector<Pose2>& frames);
+
+// Solves the joint problem from `state` and writes the optimum back.
+Status SolveTeamJoint(const TeamProblem& problem, const TeamJointSetup& setup,
+                      const ceres::Solver::Options& solver_options,
+                      TeamState* state, int* iterations);
+
+// 1/2 sum of squared whitened range residuals of the given ranges at state.
+double TeamRangeCost(const TeamProblem& problem, const std::vector<int>& ranges,
+                     const TeamState& state);
+
+// Covariance of the active frames (3M x 3M, zero rows for inactive robots
+// and the reference). False when Ceres cannot compute it (rank deficient).
+bool TeamFrameCovariance(const TeamProblem& problem,
+                         const TeamJointSetup& setup, const TeamState& state,
+                         Eigen::MatrixXd* covariance);
+
+}  // namespace internal
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_SOLVERS_SRC_TEAM_INTERNAL_H_
