@@ -10,3 +10,9 @@ add_executable(rangepose_bench globalinit_bench.cc estimator_bench.cc)
 target_link_libraries(rangepose_bench PRIVATE rangepose::testing
                       rangepose::globalinit rangepose::solvers
                       benchmark::benchmark)
+
+# rangepose_team_bench: EstimateTeam (BM_TeamEstimate/robots:M) and the plain
+# joint Ceres problem from random starts (BM_TeamMultiStartBaseline).
+add_executable(rangepose_team_bench team_bench.cc)
+target_link_libraries(rangepose_team_bench PRIVATE rangepose::testing
+                      rangepose::solvers benchmark::benchmark)

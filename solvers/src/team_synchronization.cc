@@ -3,6 +3,7 @@
 // by weighted linear least squares.
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cmath>
 #include <complex>
 

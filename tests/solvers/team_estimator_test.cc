@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -183,6 +185,149 @@ TEST(TeamEstimatorTest, JointCovarianceHoldsTheMarginals) {
   Eigen::LLT<Eigen::MatrixXd> llt(r.joint_covariance.bottomRightCorner(9, 9));
   EXPECT_EQ(llt.info(), Eigen::Success);
   EXPECT_TRUE(r.CrossCovariance(0, 1).isZero());
+}
+
+// The joint cost, written here independently of the library: ranges
+// between the nodes' positions mapped by their robots' frames, and odometry
+// increments whitened by their covariances.
+struct TestRange {
+  double z, sigma;
+  template <typename T>
+  bool operator()(const T* fa, const T* xa, const T* fb, const T* xb,
+                  T* r) const {
+    T pa[2], pb[2];
+    pa[0] = fa[0] + cos(fa[2]) * xa[0] - sin(fa[2]) * xa[1];
+    pa[1] = fa[1] + sin(fa[2]) * xa[0] + cos(fa[2]) * xa[1];
+    pb[0] = fb[0] + cos(fb[2]) * xb[0] - sin(fb[2]) * xb[1];
+    pb[1] = fb[1] + sin(fb[2]) * xb[0] + cos(fb[2]) * xb[1];
+    const T d = sqrt((pa[0] - pb[0]) * (pa[0] - pb[0]) +
+                     (pa[1] - pb[1]) * (pa[1] - pb[1]) + T(1e-30));
+    r[0] = (d - z) / sigma;
+    return true;
+  }
+};
+
+struct TestOdometry {
+  Pose2 measured;
+  Eigen::Matrix3d whitening;  // L^-1 with covariance = L L^T
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* r) const {
+    const T dx = b[0] - a[0], dy = b[1] - a[1];
+    T e[3];
+    e[0] = cos(a[2]) * dx + sin(a[2]) * dy - measured.x;
+    e[1] = -sin(a[2]) * dx + cos(a[2]) * dy - measured.y;
+    e[2] = b[2] - a[2] - measured.theta;
+    e[2] = atan2(sin(e[2]), cos(e[2]));
+    for (int i = 0; i < 3; ++i) {
+      r[i] = whitening(i, 0) * e[0] + whitening(i, 1) * e[1] +
+             whitening(i, 2) * e[2];
+    }
+    return true;
+  }
+};
+
+struct TestState {
+  std::vector<std::array<double, 3>> frames;
+  std::vector<std::vector<std::array<double, 3>>> poses;
+};
+
+// Builds the joint problem over `state`; returns the cost at `state` when
+// solve is false, the optimum's (written to state) otherwise.
+double TestJointCost(const TeamProblem& team, TestState* state, bool solve) {
+  ceres::Problem problem;
+  const size_t m = team.robots.size();
+  for (size_t r = 0; r < m; ++r) {
+    problem.AddParameterBlock(state->frames[r].data(), 3);
+    const OdometryChain& chain = team.robots[r].odometry;
+    for (size_t k = 0; k < chain.poses.size(); ++k) {
+      problem.AddParameterBlock(state->poses[r][k].data(), 3);
+    }
+    problem.SetParameterBlockConstant(state->poses[r][0].data());
+    for (size_t k = 1; k < chain.poses.size(); ++k) {
+      TestOdometry f;
+      f.measured = chain.poses[k - 1].Inverse().Compose(chain.poses[k]);
+      const Eigen::Matrix3d L =
+          chain.increment_covariances[k - 1].llt().matrixL();
+      f.whitening = L.inverse();
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<TestOdometry, 3, 3, 3>(
+              new TestOdometry(f)),
+          nullptr, state->poses[r][k - 1].data(), state->poses[r][k].data());
+    }
+  }
+  problem.SetParameterBlockConstant(state->frames[0].data());
+  for (const TeamRange& g : team.ranges) {
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<TestRange, 1, 3, 3, 3, 3>(
+            new TestRange{g.range, g.sigma}),
+        nullptr, state->frames[g.robot_a].data(),
+        state->poses[g.robot_a][g.node_a].data(),
+        state->frames[g.robot_b].data(),
+        state->poses[g.robot_b][g.node_b].data());
+  }
+  if (!solve) {
+    double cost = 0.0;
+    problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr,
+                     nullptr);
+    return cost;
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  options.max_num_iterations = 200;
+  options.function_tolerance = 1e-12;
+  options.gradient_tolerance = 1e-12;
+  options.parameter_tolerance = 1e-12;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  return summary.final_cost;
+}
+
+TestState DeadReckoned(const TeamProblem& team) {
+  TestState s;
+  s.frames.assign(team.robots.size(), {0.0, 0.0, 0.0});
+  for (const TeamRobot& robot : team.robots) {
+    s.poses.emplace_back();
+    for (const Pose2& p : robot.odometry.poses) {
+      s.poses.back().push_back({p.x, p.y, p.theta});
+    }
+  }
+  return s;
+}
+
+// The team answer is the best of 60 random starts of the joint problem
+// (frames uniform over 12 m x 12 m and all headings, chains dead-reckoned).
+TEST(TeamEstimatorTest, ReachesTheOptimumOfAMultiStartSearch) {
+  for (int robots : {3, 5}) {
+    for (uint64_t seed : {61u, 62u}) {
+      const sim::TeamSimulation s = Simulate(robots, 20, seed);
+      const TeamResult r = EstimateTeam(s.problem);
+      ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+      TestState answer = DeadReckoned(s.problem);
+      for (int k = 0; k < robots; ++k) {
+        answer.frames[k] = {r.robots[k].frame.x, r.robots[k].frame.y,
+                            r.robots[k].frame.theta};
+        for (size_t n = 0; n < answer.poses[k].size(); ++n) {
+          const Pose2& p = r.robots[k].poses[n];
+          answer.poses[k][n] = {p.x, p.y, p.theta};
+        }
+      }
+      const double team_cost = TestJointCost(s.problem, &answer, false);
+      EXPECT_NEAR(team_cost, r.cost, 1e-6 * (1.0 + r.cost));
+      std::mt19937_64 rng(seed);
+      std::uniform_real_distribution<double> position(-6.0, 6.0);
+      std::uniform_real_distribution<double> heading(-M_PI, M_PI);
+      double best = INFINITY;
+      for (int start = 0; start < 60; ++start) {
+        TestState state = DeadReckoned(s.problem);
+        for (int k = 1; k < robots; ++k) {
+          state.frames[k] = {position(rng), position(rng), heading(rng)};
+        }
+        best = std::min(best, TestJointCost(s.problem, &state, true));
+      }
+      EXPECT_LE(team_cost, best + 1e-6 * (1.0 + best))
+          << robots << " robots, seed " << seed;
+    }
+  }
 }
 
 TEST(TeamEstimatorTest, RejectsBadInputWithAMessage) {
