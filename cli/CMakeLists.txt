@@ -21,3 +21,11 @@ target_compile_definitions(rangepose_cli PRIVATE
   RANGEPOSE_VERSION="${PROJECT_VERSION}")
 
 install(TARGETS rangepose_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# pyfg factor-graph files (pyfg_io) and the CLI's team mode (team_io).
+find_package(ZLIB REQUIRED)
+add_library(rangepose_pyfg_io STATIC pyfg_io.cc)
+target_include_directories(rangepose_pyfg_io PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
+target_link_libraries(rangepose_pyfg_io PUBLIC rangepose::solvers
+  PRIVATE ZLIB::ZLIB)

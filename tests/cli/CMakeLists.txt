@@ -26,3 +26,8 @@ rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.cc
 target_compile_definitions(bad_input_test PRIVATE
   RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>")
 add_dependencies(bad_input_test rangepose_cli)
+
+# The pyfg reader and writer (pyfg_io_test).
+find_package(ZLIB REQUIRED)
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/pyfg_io_test.cc
+  rangepose_pyfg_io ZLIB::ZLIB)
