@@ -21,6 +21,7 @@
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/globalinit/squared_distance_model.h"
 #include "rangepose/solvers/estimator.h"
+#include "team_cli.h"
 
 #ifndef RANGEPOSE_VERSION
 #define RANGEPOSE_VERSION "unknown"
@@ -410,6 +411,8 @@ Status SolveWithCeres(const Problem& problem, const RefineOptions& flags,
 }
 
 int Run(int argc, char** argv) {
+  // Team mode: a .pyfg or .pyfg.gz input (team_cli.h, docs/team.md).
+  if (IsTeamInput(argc, argv)) return RunTeamCli(argc, argv);
   gflags::SetUsageMessage(kUsage);
   gflags::SetVersionString(RANGEPOSE_VERSION);
   const CommandLine cl = PreScan(argc, argv);

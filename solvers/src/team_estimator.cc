@@ -231,7 +231,16 @@ TeamResult EstimateTeam(const TeamProblem& problem,
     const bool usable =
         (e.status.ok() || e.status.code() == StatusCode::kAmbiguous) &&
         !e.minima.empty() && e.minima[0].has_covariance;
-    if (!usable) continue;
+    if (!usable) {
+      if (!e.minima.empty() && std::isfinite(e.minima[0].pose.x) &&
+          std::isfinite(e.minima[0].pose.y) &&
+          std::isfinite(e.minima[0].pose.theta)) {
+        pr.weak = true;
+        pr.relative = e.minima[0].pose;
+        pr.covariance = kWeakPairVariance * Eigen::Matrix3d::Identity();
+      }
+      continue;
+    }
     pr.solved = true;
     pr.relative = e.minima[0].pose;
     pr.covariance = e.minima[0].covariance;
@@ -242,7 +251,7 @@ TeamResult EstimateTeam(const TeamProblem& problem,
   // Robots connected to the reference through solved pairs.
   std::vector<bool> solved(result.pairs.size());
   for (size_t p = 0; p < result.pairs.size(); ++p) {
-    solved[p] = result.pairs[p].solved;
+    solved[p] = result.pairs[p].solved || result.pairs[p].weak;
   }
   std::vector<bool> connected =
       internal::ConnectedRobots(m, reference, result.pairs, solved);
@@ -302,7 +311,8 @@ TeamResult EstimateTeam(const TeamProblem& problem,
         // Only when every robot stays connected without it.
         std::vector<bool> usable(result.pairs.size());
         for (size_t q = 0; q < usable.size(); ++q) {
-          usable[q] = result.pairs[q].solved && !dropped[q] && q != p;
+          usable[q] = (result.pairs[q].solved || result.pairs[q].weak) &&
+                      !dropped[q] && q != p;
         }
         const std::vector<bool> still =
             internal::ConnectedRobots(m, reference, result.pairs, usable);
@@ -322,6 +332,69 @@ TeamResult EstimateTeam(const TeamProblem& problem,
       state = internal::InitialTeamState(problem, frames);
     }
   }
+  // 5b. Robots anchored only by weak pairs (unobservable pairwise answers):
+  // the joint problem again from other starts for each: every pair's pose
+  // and eight headings about its mean position; the best optimum is kept.
+  std::vector<bool> firm_pairs(result.pairs.size());
+  for (size_t p = 0; p < result.pairs.size(); ++p) {
+    firm_pairs[p] = result.pairs[p].solved && !dropped[p];
+  }
+  const std::vector<bool> firm =
+      internal::ConnectedRobots(m, reference, result.pairs, firm_pairs);
+  struct Trial {
+    int robot = 0;
+    TeamState state;
+  };
+  std::vector<Trial> trials;
+  auto try_start = [&](int r, const Pose2& frame, const TeamState& from) {
+    Trial t{r, from};
+    t.state.frames[r] = {frame.x, frame.y, WrapAngle(frame.theta)};
+    if (internal::SolveTeamJoint(problem, setup, options.solver_options,
+                                 &t.state, &result.iterations)
+            .ok()) {
+      trials.push_back(std::move(t));
+    }
+  };
+  if (any_answered) {
+    start = std::chrono::steady_clock::now();
+    bool searched = false;
+    for (int r = 0; r < m; ++r) {
+      if (r == reference || !connected[r] || firm[r]) continue;
+      searched = true;
+      const TeamState base = state;
+      for (size_t p = 0; p < result.pairs.size(); ++p) {
+        const TeamPairResult& pr = result.pairs[p];
+        if (!(pr.solved || pr.weak) || dropped[p]) continue;
+        if (pr.robot_a != r && pr.robot_b != r) continue;
+        const int other = pr.robot_a == r ? pr.robot_b : pr.robot_a;
+        if (!connected[other]) continue;
+        try_start(r,
+                  pr.robot_b == r
+                      ? FrameOf(base, other).Compose(pr.relative)
+                      : FrameOf(base, other).Compose(pr.relative.Inverse()),
+                  base);
+      }
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (const auto& x : base.poses[r]) mean += Eigen::Vector2d(x[0], x[1]);
+      mean /= static_cast<double>(base.poses[r].size());
+      const Pose2 f = FrameOf(base, r);
+      const Eigen::Vector2d c = f.Transform(mean);
+      for (int j = 1; j < 8; ++j) {
+        Pose2 g;
+        g.theta = f.theta + j * M_PI / 4.0;
+        const Eigen::Vector2d t = c - RotationMatrix(g.theta) * mean;
+        g.x = t.x();
+        g.y = t.y();
+        try_start(r, g, base);
+      }
+      for (const Trial& t : trials) {
+        if (t.state.cost < state.cost - 1e-9 * (1.0 + state.cost)) {
+          state = t.state;
+        }
+      }
+    }
+    if (searched) result.stages.push_back({"restarts", 0.0, Seconds(start)});
+  }
   result.cost = state.cost;
 
   // 7. Covariance (before the ambiguity check, which needs it).
@@ -336,7 +409,9 @@ TeamResult EstimateTeam(const TeamProblem& problem,
     result.stages.push_back({"covariance", 0.0, Seconds(start)});
   }
 
-  // 6. Ambiguity: alternative pairwise minima as starts of the joint problem.
+  // 6. Ambiguity: the other minima of the pairwise answers as starts of the
+  // joint problem, and the restarts above; distinct optima within the
+  // likelihood-ratio bound are reported.
   std::vector<std::vector<TeamMinimum>> alternatives(m);
   if (options.ambiguity_probability > 0.0 && any_answered) {
     start = std::chrono::steady_clock::now();
@@ -353,50 +428,45 @@ TeamResult EstimateTeam(const TeamProblem& problem,
         if (r == reference || !connected[r]) continue;
         for (size_t k = 1; k < pr.minima.size(); ++k) {
           const Pose2 rel = pr.minima[k].pose;
-          const Pose2 start_frame =
-              side == 0 ? FrameOf(state, other).Compose(rel)
-                        : FrameOf(state, other).Compose(rel.Inverse());
-          TeamState trial = state;
-          trial.frames[r] = {start_frame.x, start_frame.y, start_frame.theta};
-          if (!internal::SolveTeamJoint(problem, setup, options.solver_options,
-                                        &trial, &result.iterations)
-                   .ok()) {
-            continue;
-          }
-          if (2.0 * (trial.cost - state.cost) >= ambiguity_bound) continue;
-          const Pose2 f = FrameOf(trial, r);
-          // The same answer as the best, or as one already found?
-          auto same = [&](const Pose2& g, const Eigen::Matrix3d& cov) {
-            Eigen::Vector3d d(f.x - g.x, f.y - g.y,
-                              WrapAngle(f.theta - g.theta));
-            Eigen::Matrix3d c = cov + 1e-12 * Eigen::Matrix3d::Identity();
-            return d.dot(c.ldlt().solve(d)) < same_answer;
-          };
-          const Eigen::Matrix3d best_cov =
-              have_covariance
-                  ? Eigen::Matrix3d(joint.block<3, 3>(3 * r, 3 * r))
-                  : Eigen::Matrix3d(1e-6 * Eigen::Matrix3d::Identity());
-          if (same(FrameOf(state, r), best_cov)) continue;
-          bool duplicate = false;
-          for (const TeamMinimum& a : alternatives[r]) {
-            if (same(a.frame, a.has_covariance ? a.covariance : best_cov)) {
-              duplicate = true;
-            }
-          }
-          if (duplicate) continue;
-          TeamMinimum alt;
-          alt.frame = f;
-          alt.cost = trial.cost;
-          Eigen::MatrixXd trial_joint;
-          if (options.compute_covariance &&
-              internal::TeamFrameCovariance(problem, setup, trial,
-                                            &trial_joint)) {
-            alt.has_covariance = true;
-            alt.covariance = trial_joint.block<3, 3>(3 * r, 3 * r);
-          }
-          alternatives[r].push_back(alt);
+          try_start(r,
+                    side == 0 ? FrameOf(state, other).Compose(rel)
+                              : FrameOf(state, other).Compose(rel.Inverse()),
+                    state);
         }
       }
+    }
+    for (const Trial& trial : trials) {
+      const int r = trial.robot;
+      if (2.0 * (trial.state.cost - state.cost) >= ambiguity_bound) continue;
+      const Pose2 f = FrameOf(trial.state, r);
+      // The same answer as the best, or as one already found?
+      auto same = [&](const Pose2& g, const Eigen::Matrix3d& cov) {
+        Eigen::Vector3d d(f.x - g.x, f.y - g.y, WrapAngle(f.theta - g.theta));
+        Eigen::Matrix3d c = cov + 1e-12 * Eigen::Matrix3d::Identity();
+        return d.dot(c.ldlt().solve(d)) < same_answer;
+      };
+      const Eigen::Matrix3d best_cov =
+          have_covariance ? Eigen::Matrix3d(joint.block<3, 3>(3 * r, 3 * r))
+                          : Eigen::Matrix3d(1e-6 * Eigen::Matrix3d::Identity());
+      if (same(FrameOf(state, r), best_cov)) continue;
+      bool duplicate = false;
+      for (const TeamMinimum& a : alternatives[r]) {
+        if (same(a.frame, a.has_covariance ? a.covariance : best_cov)) {
+          duplicate = true;
+        }
+      }
+      if (duplicate) continue;
+      TeamMinimum alt;
+      alt.frame = f;
+      alt.cost = trial.state.cost;
+      Eigen::MatrixXd trial_joint;
+      if (options.compute_covariance &&
+          internal::TeamFrameCovariance(problem, setup, trial.state,
+                                        &trial_joint)) {
+        alt.has_covariance = true;
+        alt.covariance = trial_joint.block<3, 3>(3 * r, 3 * r);
+      }
+      alternatives[r].push_back(alt);
     }
     result.stages.push_back({"ambiguity", 0.0, Seconds(start)});
   }
@@ -430,8 +500,8 @@ TeamResult EstimateTeam(const TeamProblem& problem,
           problem.robots[reference].id +
           "' by a chain of pairs with at least " +
           std::to_string(options.min_pair_ranges) +
-          " ranges each that the two-robot pipeline answers; give it more "
-          "ranges to the other robots");
+          " ranges each for which the two-robot pipeline finds a pose; give "
+          "it more ranges to the other robots, and move it between them");
       any_unobservable = true;
       continue;
     }

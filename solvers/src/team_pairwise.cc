@@ -196,8 +196,8 @@ std::vector<bool> CycleConsistentPairs(int num_robots,
   for (int p = 0; p < n; ++p) {
     TeamPairResult& r = (*pairs)[p];
     r.consistent_cycles = r.inconsistent_cycles = 0;
-    usable[p] = r.solved && !excluded[p];
-    if (usable[p]) index[{r.robot_a, r.robot_b}] = p;
+    usable[p] = (r.solved || r.weak) && !excluded[p];
+    if (r.solved && !excluded[p]) index[{r.robot_a, r.robot_b}] = p;
   }
   const double bound = ChiSquareQuantile(probability, 3);
   auto find = [&](int a, int b) {
@@ -225,7 +225,7 @@ std::vector<bool> CycleConsistentPairs(int num_robots,
   std::vector<int> candidates;
   for (int p = 0; p < n; ++p) {
     const TeamPairResult& r = (*pairs)[p];
-    if (usable[p] && r.inconsistent_cycles > r.consistent_cycles) {
+    if (usable[p] && r.solved && r.inconsistent_cycles > r.consistent_cycles) {
       candidates.push_back(p);
     }
   }

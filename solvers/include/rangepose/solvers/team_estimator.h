@@ -30,6 +30,9 @@
 // with its covariance, best first); kUnobservable (no chain of pairs with
 // enough ranges connects the robot to the reference, or its covariance is
 // wider than max_standard_deviation: `lost_direction` names the direction).
+// A pair whose own answer is unobservable (e.g. the two robots hardly
+// moved) still seeds the initial estimate when it gave a pose; the joint
+// problem's covariance decides whether its robots are determined.
 // The other robots are still answered. The overall status is
 // kInvalidArgument for bad input, else kUnobservable when any robot is,
 // else kAmbiguous when any robot is, else ok.
@@ -149,12 +152,20 @@ struct TeamRobotResult {
 };
 
 // One pair of robots (robot_a < robot_b).
+// The covariance given to a weak pair's pose in the synchronisation:
+// diag(1 m^2, 1 m^2, 1 rad^2).
+constexpr double kWeakPairVariance = 1.0;
+
 struct TeamPairResult {
   int robot_a = 0;
   int robot_b = 1;
   int num_ranges = 0;
-  // The two-robot answer (frame b in frame a) when it was run.
+  // The two-robot answer (frame b in frame a) when it was run: solved when
+  // ok or ambiguous with a covariance; weak when it was unobservable but
+  // still gave a pose, which then only seeds the initial estimate (with
+  // covariance diag(kWeakPairVariance)) and is not tested around cycles.
   bool solved = false;
+  bool weak = false;
   Status pairwise_status;
   Pose2 relative;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();

@@ -1,0 +1,294 @@
+#include "team_cli.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+namespace rangepose {
+namespace cli {
+namespace {
+
+using nlohmann::json;
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+json Number(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+json PoseJson(const Pose2& p) {
+  return json{
+      {"x", Number(p.x)}, {"y", Number(p.y)}, {"theta", Number(p.theta)}};
+}
+
+json MatrixJson(const Eigen::Matrix3d& m) {
+  json rows = json::array();
+  for (int i = 0; i < 3; ++i) {
+    rows.push_back(
+        json::array({Number(m(i, 0)), Number(m(i, 1)), Number(m(i, 2))}));
+  }
+  return rows;
+}
+
+const char kTeamUsage[] =
+    "rangepose --input=FILE.pyfg[.gz] [--output=FILE|-] [--reference=ID]\n"
+    "          [--skip_landmark_ranges] [--vertices_as_initial_guess]\n"
+    "          [--no_covariance]\n"
+    "Team mode: every robot's odometry frame in the reference robot's frame\n"
+    "(docs/team.md). Exit status: 0 all ok, 4 some ambiguous, 3 some\n"
+    "unobservable (the others answered), 2 bad input, 1 internal.\n";
+
+struct TeamFlags {
+  std::string input, output = "-", reference;
+  bool skip_landmark_ranges = false;
+  bool vertices = false;
+  bool no_covariance = false;
+  bool help = false;
+};
+
+Status ParseFlags(int argc, char** argv, TeamFlags* f) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.size() < 2 || arg[0] != '-') {
+      return Status::InvalidArgument("unexpected argument \"" + arg + "\"");
+    }
+    const std::string body = arg.substr(arg[1] == '-' ? 2 : 1);
+    const size_t eq = body.find('=');
+    const std::string name = body.substr(0, eq);
+    auto value = [&](std::string* out) -> Status {
+      if (eq != std::string::npos) {
+        *out = body.substr(eq + 1);
+      } else if (i + 1 < argc) {
+        *out = argv[++i];
+      } else {
+        return Status::InvalidArgument("--" + name + " needs a value");
+      }
+      return Status::Ok();
+    };
+    auto flag = [&](bool* out) -> Status {
+      const std::string v =
+          eq == std::string::npos ? "true" : body.substr(eq + 1);
+      if (v != "true" && v != "false" && v != "1" && v != "0") {
+        return Status::InvalidArgument("--" + name + "=" + v +
+                                       ": give true or false");
+      }
+      *out = v == "true" || v == "1";
+      return Status::Ok();
+    };
+    Status s;
+    if (name == "input") {
+      s = value(&f->input);
+    } else if (name == "output") {
+      s = value(&f->output);
+    } else if (name == "reference") {
+      s = value(&f->reference);
+    } else if (name == "skip_landmark_ranges") {
+      s = flag(&f->skip_landmark_ranges);
+    } else if (name == "vertices_as_initial_guess") {
+      s = flag(&f->vertices);
+    } else if (name == "no_covariance") {
+      s = flag(&f->no_covariance);
+    } else if (name == "help" || name == "h") {
+      f->help = true;
+    } else {
+      s = Status::InvalidArgument(
+          "unknown flag \"" + arg +
+          "\" in team mode (flags: --input, --output, --reference, "
+          "--skip_landmark_ranges, --vertices_as_initial_guess, "
+          "--no_covariance, --help)");
+    }
+    if (!s.ok()) return s;
+  }
+  if (f->output.empty()) f->output = "-";
+  return Status::Ok();
+}
+
+Status Write(const std::string& output, const std::string& text) {
+  if (output == "-") {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    std::fflush(stdout);
+    return Status::Ok();
+  }
+  std::ofstream out(output, std::ios::binary);
+  out << text;
+  out.close();
+  if (!out) {
+    return Status::InvalidArgument("cannot write output file \"" + output +
+                                   "\"");
+  }
+  return Status::Ok();
+}
+
+int Fail(const Status& status, const std::string& output) {
+  std::fprintf(stderr, "rangepose: %s\n", status.ToString().c_str());
+  const json j{{"status", status.code() == StatusCode::kInvalidArgument
+                              ? "error"
+                              : StatusCodeName(status.code())},
+               {"message", status.message()}};
+  Write(output, j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+  return TeamExitCode(status);
+}
+
+}  // namespace
+
+bool IsTeamInput(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    std::string value;
+    for (const char* prefix : {"--input=", "-input="}) {
+      if (arg.rfind(prefix, 0) == 0) value = arg.substr(std::strlen(prefix));
+    }
+    if ((arg == "--input" || arg == "-input") && i + 1 < argc) {
+      value = argv[i + 1];
+    }
+    if (EndsWith(value, ".pyfg") || EndsWith(value, ".pyfg.gz")) return true;
+  }
+  return false;
+}
+
+int TeamExitCode(const Status& status) {
+  switch (status.code()) {
+    case StatusCode::kOk:
+      return 0;
+    case StatusCode::kInvalidArgument:
+      return 2;
+    case StatusCode::kUnobservable:
+      return 3;
+    case StatusCode::kAmbiguous:
+      return 4;
+    default:
+      return 1;
+  }
+}
+
+std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
+                           const PyfgFile* file) {
+  json j;
+  j["status"] = StatusCodeName(result.status.code());
+  if (!result.status.ok()) j["message"] = result.status.message();
+  j["reference"] = problem.robots[result.reference].id;
+  j["cost"] = Number(result.cost);
+  json robots = json::array();
+  for (size_t r = 0; r < result.robots.size(); ++r) {
+    if (static_cast<int>(r) == result.reference) continue;
+    const TeamRobotResult& robot = result.robots[r];
+    json o;
+    o["id"] = robot.id;
+    o["status"] = StatusCodeName(robot.status.code());
+    if (!robot.status.ok()) o["message"] = robot.status.message();
+    o["num_ranges"] = robot.num_ranges;
+    json minima = json::array();
+    if (!robot.minima.empty()) {
+      o["pose"] = PoseJson(robot.frame);
+      if (robot.has_covariance) o["covariance"] = MatrixJson(robot.covariance);
+      for (const TeamMinimum& m : robot.minima) {
+        json mj{{"pose", PoseJson(m.frame)}, {"cost", Number(m.cost)}};
+        if (m.has_covariance) mj["covariance"] = MatrixJson(m.covariance);
+        minima.push_back(mj);
+      }
+    }
+    o["minima"] = minima;
+    if (!robot.lost_direction.isZero()) {
+      o["lost_direction"] = json::array({Number(robot.lost_direction(0)),
+                                         Number(robot.lost_direction(1)),
+                                         Number(robot.lost_direction(2))});
+    }
+    robots.push_back(o);
+  }
+  j["robots"] = robots;
+  json pairs = json::array();
+  for (const TeamPairResult& p : result.pairs) {
+    json pj{{"robots", json::array({problem.robots[p.robot_a].id,
+                                    problem.robots[p.robot_b].id})},
+            {"num_ranges", p.num_ranges},
+            {"solved", p.solved},
+            {"used_in_initialization", p.used_in_initialization},
+            {"consistent_cycles", p.consistent_cycles},
+            {"inconsistent_cycles", p.inconsistent_cycles},
+            {"dropped", p.dropped}};
+    if (p.num_ranges >= 3) {
+      pj["pairwise_status"] = StatusCodeName(p.pairwise_status.code());
+      if (!p.pairwise_status.ok()) {
+        pj["pairwise_message"] = p.pairwise_status.message();
+      }
+    }
+    if (p.solved) pj["relative_pose"] = PoseJson(p.relative);
+    pairs.push_back(pj);
+  }
+  j["pairs"] = pairs;
+  json stages = json::array();
+  for (const TeamStage& s : result.stages) {
+    stages.push_back(json{{"name", s.name},
+                          {"cost", Number(s.cost)},
+                          {"seconds", Number(s.seconds)}});
+  }
+  j["stages"] = stages;
+  if (file != nullptr) {
+    json warnings = json::array();
+    for (const std::string& w : file->Warnings()) warnings.push_back(w);
+    j["warnings"] = warnings;
+  }
+  return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+int RunTeamCli(int argc, char** argv) {
+  TeamFlags flags;
+  Status s = ParseFlags(argc, argv, &flags);
+  if (flags.help) {
+    std::printf("%s", kTeamUsage);
+    return 0;
+  }
+  if (!s.ok()) return Fail(s, flags.output);
+  PyfgReadOptions read_options;
+  read_options.skip_landmark_ranges = flags.skip_landmark_ranges;
+  PyfgFile file;
+  s = ReadPyfgFile(flags.input, read_options, &file);
+  if (!s.ok()) return Fail(s, flags.output);
+  for (const std::string& w : file.Warnings()) {
+    std::fprintf(stderr, "rangepose: warning: %s: %s\n", flags.input.c_str(),
+                 w.c_str());
+  }
+  TeamOptions options;
+  if (!flags.reference.empty()) {
+    options.reference = -1;
+    for (size_t r = 0; r < file.problem.robots.size(); ++r) {
+      if (file.problem.robots[r].id == flags.reference) {
+        options.reference = static_cast<int>(r);
+      }
+    }
+    if (options.reference < 0) {
+      return Fail(
+          Status::InvalidArgument("--reference=" + flags.reference +
+                                  ": no robot of that id in " + flags.input),
+          flags.output);
+    }
+  }
+  if (file.problem.robots.size() < 2) {
+    return Fail(
+        Status::InvalidArgument(
+            flags.input + ": " + std::to_string(file.problem.robots.size()) +
+            " robot(s) found; team mode needs at least 2 robots with "
+            "VERTEX_SE2 nodes"),
+        flags.output);
+  }
+  options.compute_covariance = !flags.no_covariance;
+  if (flags.vertices) {
+    options.initial_frames = FramesFromVertices(file, options.reference);
+  }
+  const TeamResult result = EstimateTeam(file.problem, options);
+  if (result.robots.empty()) return Fail(result.status, flags.output);
+  if (!result.status.ok()) {
+    std::fprintf(stderr, "rangepose: %s\n", result.status.ToString().c_str());
+  }
+  s = Write(flags.output, TeamReportJson(file.problem, result, &file));
+  if (!s.ok()) return Fail(s, "-");
+  return TeamExitCode(result.status);
+}
+
+}  // namespace cli
+}  // namespace rangepose

@@ -1,0 +1,36 @@
+// rangepose: the CLI's team mode (docs/team.md, "Command line"). A
+// `--input` ending in .pyfg or .pyfg.gz runs EstimateTeam on the file and
+// writes the team JSON; the two-robot JSON input and output are untouched.
+#ifndef RANGEPOSE_CLI_TEAM_CLI_H_
+#define RANGEPOSE_CLI_TEAM_CLI_H_
+
+#include <string>
+
+#include "pyfg_io.h"
+#include "rangepose/solvers/team_estimator.h"
+
+namespace rangepose {
+namespace cli {
+
+// True when the command line's --input names a .pyfg or .pyfg.gz file.
+bool IsTeamInput(int argc, char** argv);
+
+// Runs the team mode: parses its flags (--input, --output, --reference,
+// --skip_landmark_ranges, --vertices_as_initial_guess, --no_covariance,
+// --help), reads the file, estimates, writes the JSON. Returns the exit
+// code: 0 every robot ok; 4 some robot ambiguous and none unobservable;
+// 3 some robot unobservable (the others still answered); 2 bad input or
+// usage; 1 solver failure or internal error.
+int RunTeamCli(int argc, char** argv);
+
+// The team JSON of a result (robot names from `problem`).
+std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
+                           const PyfgFile* file);
+
+// The exit code of a team result's status.
+int TeamExitCode(const Status& status);
+
+}  // namespace cli
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_CLI_TEAM_CLI_H_
