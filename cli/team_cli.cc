@@ -52,6 +52,13 @@ struct TeamFlags {
 };
 
 Status ParseFlags(int argc, char** argv, TeamFlags* f) {
+  // Where to write, even when another flag is bad.
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.rfind("--output=", 0) == 0) f->output = arg.substr(9);
+    if (arg == "--output" && i + 1 < argc) f->output = argv[i + 1];
+  }
+  if (f->output.empty()) f->output = "-";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg.size() < 2 || arg[0] != '-') {

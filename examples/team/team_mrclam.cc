@@ -8,8 +8,8 @@
 // Per window: the nodes whose timestamps fall in it (each robot's chain
 // re-based at its first node there) and the ranges between them. Writes
 // DIR/team_windows.md (one row per window and robot), DIR/team_summary.md
-// (per robot), and for the first window DIR/team_trajectories.dat and
-// DIR/team_ellipses.dat for examples/team/plot_team.gp. The docs/team.md
+// (per robot), and for one window DIR/team_trajectories.dat and
+// DIR/team_ellipses.dat for examples/team/plot_team.gp (window --plot_window). The docs/team.md
 // table is team_summary.md.
 #include <gflags/gflags.h>
 
@@ -31,6 +31,7 @@ DEFINE_string(input, "", "pyfg file (e.g. DATA_DIR/pyfg/mrclam6.pyfg.gz)");
 DEFINE_double(window_seconds, 60.0, "window length, s");
 DEFINE_string(out_dir, ".", "where the tables and plot data go");
 DEFINE_int32(max_windows, 1000, "stop after this many windows");
+DEFINE_int32(plot_window, 0, "the window written for the plot");
 DEFINE_bool(write_windows, false,
             "also write each window as DIR/window_N.pyfg");
 
@@ -234,7 +235,7 @@ int main(int argc, char** argv) {
            << team << " | " << nees << " | " << chained << " | "
            << (hops[k] > 0 ? std::to_string(hops[k]) : "-") << " |\n";
     }
-    if (window == 0) {
+    if (window == FLAGS_plot_window) {
       // Trajectories in the reference frame: estimate and truth; 3-sigma
       // ellipses of each frame's origin.
       std::ofstream traj(FLAGS_out_dir + "/team_trajectories.dat");
@@ -252,7 +253,9 @@ int main(int argc, char** argv) {
         }
         traj << "\n\n";
         ell << "# robot " << robot.id << "\n";
-        if (k != 0 && robot.has_covariance) {
+        if (k == 0 || !robot.has_covariance) {
+          ell << "0 0\n";  // keeps one data block per robot
+        } else {
           Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
               robot.covariance.topLeftCorner<2, 2>());
           for (int a = 0; a <= 72; ++a) {

@@ -31,3 +31,10 @@ add_dependencies(bad_input_test rangepose_cli)
 find_package(ZLIB REQUIRED)
 rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/pyfg_io_test.cc
   rangepose_pyfg_io ZLIB::ZLIB)
+
+# The rangepose executable in team mode (team_cli_test).
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/team_cli_test.cc
+  rangepose_pyfg_io nlohmann_json::nlohmann_json)
+target_compile_definitions(team_cli_test PRIVATE
+  RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>")
+add_dependencies(team_cli_test rangepose_cli)

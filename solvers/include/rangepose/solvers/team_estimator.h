@@ -19,10 +19,13 @@
 //      frames as parameter blocks (the reference's held at the identity);
 //      a pair whose ranges do not fit the joint optimum (chi-square test)
 //      is dropped and the problem solved again;
-//   6. ambiguity: every alternative minimum of a pairwise answer is tried as
-//      a start of the joint problem; distinct joint minima that a
-//      likelihood-ratio test cannot reject are reported per robot;
-//   7. covariance (ceres::Covariance) and the observability check per robot.
+//   6. restarts for robots anchored only by weak (unobservable) pairwise
+//      answers: each of their pairs' poses and eight headings;
+//   7. covariance (ceres::Covariance) of all frames;
+//   8. ambiguity: every alternative minimum of a pairwise answer (and the
+//      restarts) as a start of the joint problem; distinct joint minima that
+//      a likelihood-ratio test cannot reject are reported per robot; and the
+//      observability check per robot.
 // Cost and memory are linear in the number of ranges and odometry nodes
 // (the joint problem is sparse), quadratic in the number of robots.
 //
@@ -183,8 +186,9 @@ struct TeamPairResult {
 };
 
 struct TeamStage {
-  // "pairwise", "cycles", "synchronization", "joint" (one per solve),
-  // "ambiguity", "covariance".
+  // In order: "pairwise", "cycles", "synchronization", "joint" (one per
+  // solve; cycles and synchronization again after a pair is dropped),
+  // "restarts" (when run), "covariance", "ambiguity".
   std::string name;
   double cost = 0.0;  // "joint": Ceres' final cost; 0 for the others
   double seconds = 0.0;

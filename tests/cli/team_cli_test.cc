@@ -1,0 +1,144 @@
+// The rangepose executable in team mode (.pyfg inputs): exit codes and the
+// team JSON, on simulated teams with known truth written as pyfg files.
+#include <Eigen/Cholesky>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "pyfg_io.h"
+#include "rangepose/core/angle.h"
+#include "rangepose/testing/team_simulation.h"
+
+namespace rangepose {
+namespace cli {
+namespace {
+
+std::string Dir() {
+  const char* tmp = std::getenv("TMPDIR");
+  return std::string(tmp != nullptr ? tmp : "/tmp") + "/rangepose_team_cli_" +
+         std::to_string(::getpid());
+}
+
+struct CliRun {
+  int exit_code = -1;
+  std::string output;
+};
+
+CliRun RunCli(const std::string& flags) {
+  const std::string out = Dir() + "/out.json";
+  const std::string cmd = std::string(RANGEPOSE_CLI_PATH) + " " + flags +
+                          " --output=" + out + " 2>/dev/null";
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(out);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.output = ss.str();
+  std::remove(out.c_str());
+  return r;
+}
+
+class TeamCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_EQ(std::system(("mkdir -p " + Dir()).c_str()), 0);
+  }
+  void TearDown() override { std::system(("rm -rf " + Dir()).c_str()); }
+
+  // A simulated team written as pyfg; returns the path.
+  std::string Write(const sim::TeamSimulation& s, const std::string& name) {
+    PyfgFile f;
+    f.problem = s.problem;
+    f.vertex_poses = s.world_poses;
+    const std::string path = Dir() + "/" + name;
+    EXPECT_TRUE(WritePyfgFile(f, path).ok());
+    return path;
+  }
+};
+
+sim::TeamSimulation Simulate(int robots, uint64_t seed) {
+  sim::TeamSimulationOptions options;
+  options.num_robots = robots;
+  options.num_nodes = 20;
+  std::mt19937_64 rng(seed);
+  sim::TeamSimulation s;
+  EXPECT_TRUE(sim::SimulateTeam(options, &rng, &s).ok());
+  return s;
+}
+
+TEST_F(TeamCliTest, AnswersEveryRobotInTheReferenceFrame) {
+  const sim::TeamSimulation s = Simulate(4, 5);
+  const std::string path = Write(s, "team.pyfg.gz");
+  const CliRun r = RunCli("--input=" + path + " --reference=B");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["reference"], "B");
+  ASSERT_EQ(j["robots"].size(), 3u);
+  for (const auto& robot : j["robots"]) {
+    const std::string id = robot["id"];
+    const int k = id[0] - 'A';
+    EXPECT_EQ(robot["status"], "ok");
+    const Pose2 truth = s.TrueFrame(1, k);
+    const Eigen::Vector3d d(
+        robot["pose"]["x"].get<double>() - truth.x,
+        robot["pose"]["y"].get<double>() - truth.y,
+        WrapAngle(robot["pose"]["theta"].get<double>() - truth.theta));
+    Eigen::Matrix3d c;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) c(a, b) = robot["covariance"][a][b];
+    }
+    EXPECT_LT(d.dot(c.ldlt().solve(d)), 14.16) << id;
+    EXPECT_EQ(robot["minima"].size(), 1u);
+  }
+  EXPECT_FALSE(j["stages"].empty());
+}
+
+TEST_F(TeamCliTest, UnconnectedRobotExitsThreeWithTheOthersAnswered) {
+  sim::TeamSimulation s = Simulate(3, 6);
+  std::vector<TeamRange> kept;
+  for (const TeamRange& g : s.problem.ranges) {
+    if (g.robot_a != 2 && g.robot_b != 2) kept.push_back(g);
+  }
+  s.problem.ranges = kept;
+  const CliRun r = RunCli("--input=" + Write(s, "lost.pyfg"));
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["status"], "unobservable");
+  EXPECT_EQ(j["robots"][0]["status"], "ok");
+  EXPECT_EQ(j["robots"][1]["status"], "unobservable");
+}
+
+TEST_F(TeamCliTest, BadInputExitsTwoWithFileAndLine) {
+  const std::string path = Dir() + "/bad.pyfg";
+  {
+    std::ofstream out(path);
+    out << "VERTEX_SE2 0 A0 0 0 0\nVERTEX_SE2 0 B0 1 0 0\nEDGE_RANGE 0 A0 B0 "
+           "x 0.1\n";
+  }
+  CliRun r = RunCli("--input=" + path);
+  EXPECT_EQ(r.exit_code, 2);
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["status"], "error");
+  EXPECT_NE(j["message"].get<std::string>().find(path + ":3:"),
+            std::string::npos);
+  r = RunCli("--input=" + Write(Simulate(3, 7), "t.pyfg") + " --reference=Z");
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunCli("--input=" + Dir() + "/missing.pyfg");
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunCli("--input=" + path + " --init=linear");
+  EXPECT_EQ(r.exit_code, 2);  // a two-robot flag in team mode
+}
+
+}  // namespace
+}  // namespace cli
+}  // namespace rangepose
