@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
 #include <sstream>
 
 #include "rangepose/core/angle.h"
@@ -178,6 +179,8 @@ bool TeamOptions::IsValid(std::string* error) const {
     message = "pair_fit_probability must be 0 (off) or in (0, 1)";
   } else if (!(ambiguity_probability == 0.0 || in01(ambiguity_probability))) {
     message = "ambiguity_probability must be 0 (off) or in (0, 1)";
+  } else if (weak_restarts < 0) {
+    message = "weak_restarts must be >= 0";
   } else if (!(max_standard_deviation > 0.0)) {
     message = "max_standard_deviation must be > 0 (inf switches it off)";
   } else if (!pairwise.IsValid(&pairwise_error)) {
@@ -342,7 +345,7 @@ TeamResult EstimateTeam(const TeamProblem& problem,
   const std::vector<bool> firm =
       internal::ConnectedRobots(m, reference, result.pairs, firm_pairs);
   struct Trial {
-    int robot = 0;
+    int robot = 0;  // the robot restarted; -1: every weak robot
     TeamState state;
   };
   std::vector<Trial> trials;
@@ -393,6 +396,55 @@ TeamResult EstimateTeam(const TeamProblem& problem,
         }
       }
     }
+    // All weak robots at once from seeded random starts.
+    if (searched && options.weak_restarts > 0) {
+      std::mt19937_64 rng(20261218);
+      std::uniform_real_distribution<double> unit(-1.0, 1.0);
+      Eigen::Vector2d center = Eigen::Vector2d::Zero();
+      int count = 0;
+      double sum_sq = 0.0;
+      int ranges = 0;
+      for (int r = 0; r < m; ++r) {
+        if (!(r == reference || (connected[r] && firm[r]))) continue;
+        const Pose2 f = FrameOf(state, r);
+        for (const auto& x : state.poses[r]) {
+          center += f.Transform(Eigen::Vector2d(x[0], x[1]));
+          ++count;
+        }
+      }
+      center /= std::max(1, count);
+      for (size_t i = 0; i < problem.ranges.size(); ++i) {
+        if (!setup.active_ranges[i]) continue;
+        sum_sq += problem.ranges[i].range * problem.ranges[i].range;
+        ++ranges;
+      }
+      const double spread = 1.5 * std::sqrt(sum_sq / std::max(1, ranges));
+      const TeamState base = state;
+      for (int k = 0; k < options.weak_restarts; ++k) {
+        Trial t{-1, base};
+        for (int r = 0; r < m; ++r) {
+          if (r == reference || !connected[r] || firm[r]) continue;
+          Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+          for (const auto& x : base.poses[r]) {
+            mean += Eigen::Vector2d(x[0], x[1]);
+          }
+          mean /= static_cast<double>(base.poses[r].size());
+          const double theta = M_PI * unit(rng);
+          const Eigen::Vector2d c =
+              center + spread * Eigen::Vector2d(unit(rng), unit(rng));
+          const Eigen::Vector2d tr = c - RotationMatrix(theta) * mean;
+          t.state.frames[r] = {tr.x(), tr.y(), theta};
+        }
+        if (internal::SolveTeamJoint(problem, setup, options.solver_options,
+                                     &t.state, &result.iterations)
+                .ok()) {
+          if (t.state.cost < state.cost - 1e-9 * (1.0 + state.cost)) {
+            state = t.state;
+          }
+          trials.push_back(std::move(t));
+        }
+      }
+    }
     if (searched) result.stages.push_back({"restarts", 0.0, Seconds(start)});
   }
   result.cost = state.cost;
@@ -436,37 +488,43 @@ TeamResult EstimateTeam(const TeamProblem& problem,
       }
     }
     for (const Trial& trial : trials) {
-      const int r = trial.robot;
       if (2.0 * (trial.state.cost - state.cost) >= ambiguity_bound) continue;
-      const Pose2 f = FrameOf(trial.state, r);
-      // The same answer as the best, or as one already found?
-      auto same = [&](const Pose2& g, const Eigen::Matrix3d& cov) {
-        Eigen::Vector3d d(f.x - g.x, f.y - g.y, WrapAngle(f.theta - g.theta));
-        Eigen::Matrix3d c = cov + 1e-12 * Eigen::Matrix3d::Identity();
-        return d.dot(c.ldlt().solve(d)) < same_answer;
-      };
-      const Eigen::Matrix3d best_cov =
-          have_covariance ? Eigen::Matrix3d(joint.block<3, 3>(3 * r, 3 * r))
-                          : Eigen::Matrix3d(1e-6 * Eigen::Matrix3d::Identity());
-      if (same(FrameOf(state, r), best_cov)) continue;
-      bool duplicate = false;
-      for (const TeamMinimum& a : alternatives[r]) {
-        if (same(a.frame, a.has_covariance ? a.covariance : best_cov)) {
-          duplicate = true;
+      for (int r = 0; r < m; ++r) {
+        if (trial.robot >= 0 ? r != trial.robot
+                             : (r == reference || !connected[r] || firm[r])) {
+          continue;
         }
+        const Pose2 f = FrameOf(trial.state, r);
+        // The same answer as the best, or as one already found?
+        auto same = [&](const Pose2& g, const Eigen::Matrix3d& cov) {
+          Eigen::Vector3d d(f.x - g.x, f.y - g.y, WrapAngle(f.theta - g.theta));
+          Eigen::Matrix3d c = cov + 1e-12 * Eigen::Matrix3d::Identity();
+          return d.dot(c.ldlt().solve(d)) < same_answer;
+        };
+        const Eigen::Matrix3d best_cov =
+            have_covariance
+                ? Eigen::Matrix3d(joint.block<3, 3>(3 * r, 3 * r))
+                : Eigen::Matrix3d(1e-6 * Eigen::Matrix3d::Identity());
+        if (same(FrameOf(state, r), best_cov)) continue;
+        bool duplicate = false;
+        for (const TeamMinimum& a : alternatives[r]) {
+          if (same(a.frame, a.has_covariance ? a.covariance : best_cov)) {
+            duplicate = true;
+          }
+        }
+        if (duplicate) continue;
+        TeamMinimum alt;
+        alt.frame = f;
+        alt.cost = trial.state.cost;
+        Eigen::MatrixXd trial_joint;
+        if (options.compute_covariance &&
+            internal::TeamFrameCovariance(problem, setup, trial.state,
+                                          &trial_joint)) {
+          alt.has_covariance = true;
+          alt.covariance = trial_joint.block<3, 3>(3 * r, 3 * r);
+        }
+        alternatives[r].push_back(alt);
       }
-      if (duplicate) continue;
-      TeamMinimum alt;
-      alt.frame = f;
-      alt.cost = trial.state.cost;
-      Eigen::MatrixXd trial_joint;
-      if (options.compute_covariance &&
-          internal::TeamFrameCovariance(problem, setup, trial.state,
-                                        &trial_joint)) {
-        alt.has_covariance = true;
-        alt.covariance = trial_joint.block<3, 3>(3 * r, 3 * r);
-      }
-      alternatives[r].push_back(alt);
     }
     result.stages.push_back({"ambiguity", 0.0, Seconds(start)});
   }

@@ -20,7 +20,8 @@
 //      a pair whose ranges do not fit the joint optimum (chi-square test)
 //      is dropped and the problem solved again;
 //   6. restarts for robots anchored only by weak (unobservable) pairwise
-//      answers: each of their pairs' poses and eight headings;
+//      answers: each of their pairs' poses and eight headings, one robot at
+//      a time, then `weak_restarts` random starts of all of them at once;
 //   7. covariance (ceres::Covariance) of all frames;
 //   8. ambiguity: every alternative minimum of a pairwise answer (and the
 //      restarts) as a start of the joint problem; distinct joint minima that
@@ -116,6 +117,12 @@ struct TeamOptions {
   // initial team estimate; pairwise answers are still computed for the
   // ambiguity check. Empty (default): not used.
   std::vector<Pose2> initial_frames;
+  // Robots anchored to the reference only through weak pairs (unobservable
+  // pairwise answers) get this many extra joint solves in which all their
+  // frames start at once from seeded random headings, their mean positions
+  // placed uniformly within 1.5 RMS ranges of the others' mean (after the
+  // one-robot restarts). Default 32; 0 switches it off.
+  int weak_restarts = 32;
   // Marginal and joint covariances. Default true.
   bool compute_covariance = true;
   // Passed to ceres::Solve for the joint problem; defaults: sparse normal
