@@ -214,11 +214,12 @@ std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
                                     problem.robots[p.robot_b].id})},
             {"num_ranges", p.num_ranges},
             {"solved", p.solved},
+            {"weak", p.weak},
             {"used_in_initialization", p.used_in_initialization},
             {"consistent_cycles", p.consistent_cycles},
             {"inconsistent_cycles", p.inconsistent_cycles},
             {"dropped", p.dropped}};
-    if (p.num_ranges >= 3) {
+    if (p.pairwise_ran) {
       pj["pairwise_status"] = StatusCodeName(p.pairwise_status.code());
       if (!p.pairwise_status.ok()) {
         pj["pairwise_message"] = p.pairwise_status.message();

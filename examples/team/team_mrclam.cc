@@ -9,8 +9,8 @@
 // re-based at its first node there) and the ranges between them. Writes
 // DIR/team_windows.md (one row per window and robot), DIR/team_summary.md
 // (per robot), and for one window DIR/team_trajectories.dat and
-// DIR/team_ellipses.dat for examples/team/plot_team.gp (window --plot_window). The docs/team.md
-// table is team_summary.md.
+// DIR/team_ellipses.dat for examples/team/plot_team.gp (window --plot_window).
+// The docs/team.md table is team_summary.md.
 #include <gflags/gflags.h>
 
 #include <Eigen/Eigenvalues>
@@ -159,6 +159,7 @@ int main(int argc, char** argv) {
     int ok = 0, ambiguous = 0, unobservable = 0, inside = 0, chained = 0;
   };
   std::vector<Stats> stats(m);
+  std::map<std::string, int> pair_statuses;  // two-robot answers by status
   int window = 0;
   for (double t0 = t_begin;
        t0 + 0.5 * FLAGS_window_seconds < t_end && window < FLAGS_max_windows;
@@ -180,6 +181,11 @@ int main(int argc, char** argv) {
     if (r.robots.empty()) {
       std::printf("window %d: %s\n", window, r.status.ToString().c_str());
       continue;
+    }
+    for (const auto& p : r.pairs) {
+      if (p.pairwise_ran) {
+        ++pair_statuses[rangepose::StatusCodeName(p.pairwise_status.code())];
+      }
     }
     const std::vector<Pose2> truth = rangepose::cli::FramesFromVertices(w, 0);
     std::vector<Pose2> chain;
@@ -291,6 +297,11 @@ int main(int argc, char** argv) {
                   Median(st.chain_pos), Median(st.chain_deg), st.chained);
     summary << line;
   }
+  summary << "\nTwo-robot answers of the pairs with enough ranges:";
+  for (const auto& [name, count] : pair_statuses) {
+    summary << " " << count << " " << name << ";";
+  }
+  summary << "\n";
   summary.close();
   std::printf("wrote %s/team_windows.md and team_summary.md\n",
               FLAGS_out_dir.c_str());

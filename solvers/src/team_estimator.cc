@@ -230,6 +230,7 @@ TeamResult EstimateTeam(const TeamProblem& problem,
         internal::PairProblem(problem, groups[p], options.min_pair_ranges);
     if (static_cast<int>(pair.measurements.size()) < 3) continue;
     const EstimateResult e = Estimate(pair, options.pairwise);
+    pr.pairwise_ran = true;
     pr.pairwise_status = e.status;
     const bool usable =
         (e.status.ok() || e.status.code() == StatusCode::kAmbiguous) &&

@@ -176,6 +176,7 @@ struct TeamPairResult {
   // covariance diag(kWeakPairVariance)) and is not tested around cycles.
   bool solved = false;
   bool weak = false;
+  bool pairwise_ran = false;  // Estimate ran (enough ranges)
   Status pairwise_status;
   Pose2 relative;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
