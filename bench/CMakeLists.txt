@@ -17,3 +17,9 @@ if(TARGET rangepose_cli_estimate)
   target_sources(rangepose_bench PRIVATE problem_file_bench.cc)
   target_link_libraries(rangepose_bench PRIVATE rangepose_cli_estimate)
 endif()
+
+# rangepose_team_bench: EstimateTeam (BM_TeamEstimate/robots:M) and the plain
+# joint Ceres problem from random starts (BM_TeamMultiStartBaseline).
+add_executable(rangepose_team_bench team_bench.cc)
+target_link_libraries(rangepose_team_bench PRIVATE rangepose::testing
+                      rangepose::solvers benchmark::benchmark)

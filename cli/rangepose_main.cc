@@ -17,6 +17,7 @@
 #include "json_io.h"
 #include "rangepose/solvers/estimator.h"
 #include "solve.h"
+#include "team_cli.h"
 
 #ifndef RANGEPOSE_VERSION
 #define RANGEPOSE_VERSION "unknown"
@@ -339,6 +340,8 @@ Status ParseRefineOptions(bool refine, RefineOptions* options) {
 }
 
 int Run(int argc, char** argv) {
+  // Team mode: a .pyfg or .pyfg.gz input (team_cli.h, docs/team.md).
+  if (IsTeamInput(argc, argv)) return RunTeamCli(argc, argv);
   gflags::SetUsageMessage(kUsage);
   gflags::SetVersionString(RANGEPOSE_VERSION);
   const CommandLine cl = PreScan(argc, argv);
