@@ -93,7 +93,7 @@ EstimationProblem PairProblem(const TeamProblem& problem,
   std::vector<int> use(list.size());
   std::iota(use.begin(), use.end(), 0);
   if (odometry) use = ordered;
-  out.has_odometry = odometry;
+  if (odometry) out.odometry.emplace();
   for (size_t k = 0; k < use.size(); ++k) {
     const Merged& m = list[use[k]];
     RangeMeasurement rm;
@@ -103,18 +103,18 @@ EstimationProblem PairProblem(const TeamProblem& problem,
     rm.sigma = 1.0 / std::sqrt(m.weight);
     out.measurements.push_back(rm);
     if (!odometry) continue;
-    out.odometry.chains[0].poses.push_back(chain_a.poses[m.node_a]);
-    out.odometry.chains[1].poses.push_back(chain_b.poses[m.node_b]);
+    out.odometry->chains[0].poses.push_back(chain_a.poses[m.node_a]);
+    out.odometry->chains[1].poses.push_back(chain_b.poses[m.node_b]);
     if (k == 0) continue;
     const Merged& previous = list[use[k - 1]];
     Pose2 increment;
     Eigen::Matrix3d covariance;
     ComposeIncrements(chain_a, previous.node_a, m.node_a, &increment,
                       &covariance);
-    out.odometry.chains[0].increment_covariances.push_back(covariance);
+    out.odometry->chains[0].increment_covariances.push_back(covariance);
     ComposeIncrements(chain_b, previous.node_b, m.node_b, &increment,
                       &covariance);
-    out.odometry.chains[1].increment_covariances.push_back(covariance);
+    out.odometry->chains[1].increment_covariances.push_back(covariance);
   }
   return out;
 }
