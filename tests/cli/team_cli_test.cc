@@ -1,10 +1,10 @@
 // The rangepose executable in team mode (.pyfg inputs): exit codes and the
 // team JSON, on simulated teams with known truth written as pyfg files.
-#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
