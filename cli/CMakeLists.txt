@@ -32,5 +32,5 @@ target_link_libraries(rangepose_pyfg_io PUBLIC rangepose::solvers
   PRIVATE ZLIB::ZLIB)
 add_library(rangepose_cli_team STATIC team_cli.cc)
 target_link_libraries(rangepose_cli_team PUBLIC rangepose_pyfg_io
-  nlohmann_json::nlohmann_json)
+  rangepose_json_io nlohmann_json::nlohmann_json)
 target_link_libraries(rangepose_cli PRIVATE rangepose_cli_team)

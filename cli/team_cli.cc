@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "json_io.h"
+
 namespace rangepose {
 namespace cli {
 namespace {
@@ -138,7 +140,7 @@ int Fail(const Status& status, const std::string& output) {
                               : StatusCodeName(status.code())},
                {"message", status.message()}};
   Write(output, j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
-  return TeamExitCode(status);
+  return ExitCode(status);
 }
 
 }  // namespace
@@ -156,21 +158,6 @@ bool IsTeamInput(int argc, char** argv) {
     if (EndsWith(value, ".pyfg") || EndsWith(value, ".pyfg.gz")) return true;
   }
   return false;
-}
-
-int TeamExitCode(const Status& status) {
-  switch (status.code()) {
-    case StatusCode::kOk:
-      return 0;
-    case StatusCode::kInvalidArgument:
-      return 2;
-    case StatusCode::kUnobservable:
-      return 3;
-    case StatusCode::kAmbiguous:
-      return 4;
-    default:
-      return 1;
-  }
 }
 
 std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
@@ -295,7 +282,7 @@ int RunTeamCli(int argc, char** argv) {
   }
   s = Write(flags.output, TeamReportJson(file.problem, result, &file));
   if (!s.ok()) return Fail(s, "-");
-  return TeamExitCode(result.status);
+  return ExitCode(result.status);
 }
 
 }  // namespace cli

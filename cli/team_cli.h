@@ -27,9 +27,6 @@ int RunTeamCli(int argc, char** argv);
 std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
                            const PyfgFile* file);
 
-// The exit code of a team result's status.
-int TeamExitCode(const Status& status);
-
 }  // namespace cli
 }  // namespace rangepose
 
