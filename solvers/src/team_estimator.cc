@@ -114,6 +114,15 @@ Status CheckInput(const TeamProblem& problem, const TeamOptions& options) {
     if (!(std::isfinite(r.sigma) && r.sigma > 0.0)) {
       return Status::InvalidArgument(name + ".sigma must be finite and > 0");
     }
+    // TODO(issue 16): antenna lever arms inside the residuals.
+    if (!r.antenna_a.isZero(0.0) || !r.antenna_b.isZero(0.0)) {
+      return Status::InvalidArgument(
+          name + ": antenna offsets are not supported by this build yet");
+    }
+  }
+  if (problem.estimate_range_bias) {
+    return Status::InvalidArgument(
+        "range bias estimation is not supported by this build yet");
   }
   return Status::Ok();
 }

@@ -82,11 +82,21 @@ struct TeamRange {
   int node_b = 0;
   double range = 0.0;  // m, finite, > 0
   double sigma = 0.0;  // m, finite, > 0
+  // The antennas' positions in their robots' body frames at those nodes
+  // (lever arms, m): the range is |F_a(x_a (+) antenna_a) -
+  // F_b(x_b (+) antenna_b)|, the lever arm rotating with its pose block.
+  // Default zero: the range is between the nodes' positions.
+  Eigen::Vector2d antenna_a = Eigen::Vector2d::Zero();
+  Eigen::Vector2d antenna_b = Eigen::Vector2d::Zero();
 };
 
 struct TeamProblem {
   std::vector<TeamRobot> robots;  // M >= 2
   std::vector<TeamRange> ranges;
+  // Estimate one constant additive bias per pair of robots with ranges
+  // (range = true distance + bias + noise), jointly with the frames.
+  // Default false.
+  bool estimate_range_bias = false;
 };
 
 struct TeamOptions {
@@ -193,6 +203,18 @@ struct TeamPairResult {
   double fit_bound = 0.0;
 };
 
+// The estimated range bias of one pair (TeamProblem::estimate_range_bias).
+struct TeamRangeBias {
+  int robot_a = 0;  // robot_a < robot_b
+  int robot_b = 1;
+  double value = 0.0;  // m
+  double sigma = 0.0;  // m, marginal standard deviation
+  // false when the motion does not separate the bias from the geometry
+  // (its marginal standard deviation is wide); `message` says why.
+  bool observable = true;
+  std::string message;
+};
+
 struct TeamStage {
   // In order: "pairwise", "cycles", "synchronization", "joint" (one per
   // solve; cycles and synchronization again after a pair is dropped),
@@ -210,6 +232,10 @@ struct TeamResult {
   std::vector<TeamStage> stages;
   double cost = 0.0;   // final joint cost
   int iterations = 0;  // Ceres iterations over all joint solves
+  // With TeamProblem::estimate_range_bias: one entry per pair with ranges
+  // in the joint problem. The frames' covariances are then the marginals
+  // with the biases estimated.
+  std::vector<TeamRangeBias> range_biases;
   // Joint covariance of all frames (3M x 3M, robot r at rows 3r..3r+2,
   // order x, y, theta); rows of the reference and of robots without an
   // estimate are zero. Set when has_joint_covariance.
