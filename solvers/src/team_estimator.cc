@@ -176,6 +176,20 @@ ceres::Solver::Options TeamOptions::DefaultSolverOptions() {
   return o;
 }
 
+EstimatorOptions TeamOptions::DefaultPairwiseOptions() {
+  EstimatorOptions o;
+  o.compute_covariance = false;
+  if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ||
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::EIGEN_SPARSE)) {
+    o.solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(
+            ceres::SUITE_SPARSE)) {
+      o.solver_options.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+    }
+  }
+  return o;
+}
+
 bool TeamOptions::IsValid(std::string* error) const {
   std::string message;
   std::string pairwise_error;
@@ -241,9 +255,18 @@ TeamResult EstimateTeam(const TeamProblem& problem,
     const EstimateResult e = Estimate(pair, options.pairwise);
     pr.pairwise_ran = true;
     pr.pairwise_status = e.status;
-    const bool usable =
+    // The covariance of a solved pair: the pipeline's, or (by default, the
+    // pipeline's switched off) from the compact two-robot joint problem.
+    Eigen::Matrix3d covariance =
+        e.minima.empty() ? Eigen::Matrix3d::Zero() : e.minima[0].covariance;
+    bool usable =
         (e.status.ok() || e.status.code() == StatusCode::kAmbiguous) &&
-        !e.minima.empty() && e.minima[0].has_covariance;
+        !e.minima.empty();
+    if (usable && !e.minima[0].has_covariance) {
+      usable = !options.pairwise.compute_covariance &&
+               internal::PairFrameCovariance(problem, groups[p],
+                                             e.minima[0].pose, &covariance);
+    }
     if (!usable) {
       if (!e.minima.empty() && std::isfinite(e.minima[0].pose.x) &&
           std::isfinite(e.minima[0].pose.y) &&
@@ -256,7 +279,7 @@ TeamResult EstimateTeam(const TeamProblem& problem,
     }
     pr.solved = true;
     pr.relative = e.minima[0].pose;
-    pr.covariance = e.minima[0].covariance;
+    pr.covariance = covariance;
     pr.minima = e.minima;
   }
   result.stages.push_back({"pairwise", 0.0, Seconds(start)});

@@ -96,6 +96,16 @@ bool TeamFrameCovariance(const TeamProblem& problem,
                          const TeamJointSetup& setup, const TeamState& state,
                          Eigen::MatrixXd* covariance);
 
+// --- team_pair_covariance.cc ---
+
+// Covariance of robot_b's frame in robot_a's frame at `relative` (the
+// pairwise answer), by ceres::Covariance on a compact two-robot joint
+// problem: all of the pair's ranges; each chain reduced to node 0 and its
+// ranged nodes, the increments between them composed to first order;
+// linearised at the dead-reckoned poses. False when rank deficient.
+bool PairFrameCovariance(const TeamProblem& problem, const TeamPairRanges& pair,
+                         const Pose2& relative, Eigen::Matrix3d* covariance);
+
 }  // namespace internal
 }  // namespace rangepose
 

@@ -106,8 +106,17 @@ struct TeamOptions {
   // many ranges (>= 3). Pairs with fewer still enter the joint problem when
   // both robots are connected to the reference otherwise. Default 6.
   int min_pair_ranges = 6;
-  // Options of the pairwise Estimate calls. Default: EstimatorOptions().
-  EstimatorOptions pairwise;
+  // Options of the pairwise Estimate calls. The pairwise answers only seed
+  // the joint problem (which refines every chain and gives the covariances
+  // reported), so the default is EstimatorOptions() with two changes:
+  // compute_covariance = false (a solved pair's covariance, for the cycle
+  // test and the synchronisation weights, comes from a compact two-robot
+  // joint problem over all the pair's ranges instead, ten times cheaper
+  // than the pipeline's dense SVD) and a sparse linear solver
+  // (SPARSE_NORMAL_CHOLESKY when available; the same optimum). With
+  // compute_covariance = true the pipeline's own covariance is used.
+  // Default: DefaultPairwiseOptions().
+  EstimatorOptions pairwise = DefaultPairwiseOptions();
   // A triangle of pairwise answers is consistent when its composed error
   // has Mahalanobis^2 below chi2_3^-1(cycle_probability). Default 0.999.
   double cycle_probability = 0.999;
@@ -141,6 +150,7 @@ struct TeamOptions {
   ceres::Solver::Options solver_options = DefaultSolverOptions();
 
   static ceres::Solver::Options DefaultSolverOptions();
+  static EstimatorOptions DefaultPairwiseOptions();
   bool IsValid(std::string* error) const;
 };
 
