@@ -17,6 +17,7 @@ add_library(rangepose_solvers STATIC
   src/start_selection.cc
   src/team_estimator.cc
   src/team_joint.cc
+  src/team_multilateration.cc
   src/team_pair_covariance.cc
   src/team_pairwise.cc
   src/team_synchronization.cc

@@ -318,8 +318,7 @@ TeamResult EstimateTeam(const TeamProblem& problem,
   };
   set_ranges();
   TeamState state = internal::InitialTeamState(problem, frames);
-  const bool any_answered =
-      std::count(connected.begin(), connected.end(), true) > 1;
+  bool any_answered = std::count(connected.begin(), connected.end(), true) > 1;
   if (any_answered) {
     for (size_t round = 0; round <= groups.size(); ++round) {
       start = std::chrono::steady_clock::now();
@@ -368,6 +367,66 @@ TeamResult EstimateTeam(const TeamProblem& problem,
       state = internal::InitialTeamState(problem, frames);
     }
   }
+  // 5a. Robots that no chain of pairs connects (e.g. a few ranges to each
+  // of several robots): the frame of each by the two-robot pipeline on a
+  // range-only problem against the connected robots' nodes at the joint
+  // optimum, the robot with the most such ranges first; it joins the joint
+  // problem, which is solved again. Its other minima are ambiguity starts.
+  std::vector<std::vector<Pose2>> seeds(m);
+  {
+    start = std::chrono::steady_clock::now();
+    std::vector<bool> usable_range(problem.ranges.size(), false);
+    for (size_t p = 0; p < groups.size(); ++p) {
+      if (dropped[p]) continue;
+      for (int i : groups[p].ranges) usable_range[i] = true;
+    }
+    std::vector<bool> tried(m, false);
+    bool ran = false;
+    for (;;) {
+      int best = -1;
+      EstimationProblem best_problem;
+      for (int r = 0; r < m; ++r) {
+        if (connected[r] || tried[r]) continue;
+        EstimationProblem candidate = internal::MultilaterationProblem(
+            problem, state, r, connected, usable_range);
+        if (static_cast<int>(candidate.measurements.size()) <
+                options.min_pair_ranges ||
+            (best >= 0 && candidate.measurements.size() <=
+                              best_problem.measurements.size())) {
+          continue;
+        }
+        best = r;
+        best_problem = std::move(candidate);
+      }
+      if (best < 0) break;
+      ran = tried[best] = true;
+      const EstimateResult e = Estimate(best_problem, options.pairwise);
+      if (e.minima.empty() || !std::isfinite(e.minima[0].pose.x) ||
+          !std::isfinite(e.minima[0].pose.y) ||
+          !std::isfinite(e.minima[0].pose.theta)) {
+        continue;
+      }
+      const Pose2& f = e.minima[0].pose;
+      state.frames[best] = {f.x, f.y, WrapAngle(f.theta)};
+      for (size_t k = 1; k < e.minima.size(); ++k) {
+        seeds[best].push_back(e.minima[k].pose);
+      }
+      connected[best] = true;
+      setup.active_robots = connected;
+      set_ranges();
+      s = internal::SolveTeamJoint(problem, setup, options.solver_options,
+                                   &state, &result.iterations);
+      if (!s.ok()) {
+        result.status = s;
+        return result;
+      }
+      any_answered = true;
+    }
+    if (ran) {
+      result.stages.push_back({"multilateration", state.cost, Seconds(start)});
+    }
+  }
+
   // 5b. Robots anchored only by weak pairs (unobservable pairwise answers):
   // the joint problem again from other starts for each: every pair's pose
   // and eight headings about its mean position; the best optimum is kept.
@@ -520,6 +579,9 @@ TeamResult EstimateTeam(const TeamProblem& problem,
         }
       }
     }
+    for (int r = 0; r < m; ++r) {
+      for (const Pose2& seed : seeds[r]) try_start(r, seed, state);
+    }
     for (const Trial& trial : trials) {
       if (2.0 * (trial.state.cost - state.cost) >= ambiguity_bound) continue;
       for (int r = 0; r < m; ++r) {
@@ -591,8 +653,9 @@ TeamResult EstimateTeam(const TeamProblem& problem,
           problem.robots[reference].id +
           "' by a chain of pairs with at least " +
           std::to_string(options.min_pair_ranges) +
-          " ranges each for which the two-robot pipeline finds a pose; give "
-          "it more ranges to the other robots, and move it between them");
+          " ranges each for which the two-robot pipeline finds a pose, nor "
+          "has it that many ranges to the robots that are; give it more "
+          "ranges to the other robots, and move it between them");
       any_unobservable = true;
       continue;
     }

@@ -106,6 +106,17 @@ bool TeamFrameCovariance(const TeamProblem& problem,
 bool PairFrameCovariance(const TeamProblem& problem, const TeamPairRanges& pair,
                          const Pose2& relative, Eigen::Matrix3d* covariance);
 
+// --- team_multilateration.cc ---
+
+// The range-only two-robot problem that places `robot` against the robots
+// in `known` (its ranges with usable[i] to them): robot 1's positions are
+// their nodes in the reference frame at `state`, robot 2's the robot's
+// nodes in its own frame; the answer is the robot's frame.
+EstimationProblem MultilaterationProblem(const TeamProblem& problem,
+                                         const TeamState& state, int robot,
+                                         const std::vector<bool>& known,
+                                         const std::vector<bool>& usable);
+
 }  // namespace internal
 }  // namespace rangepose
 

@@ -134,6 +134,70 @@ TEST(TeamEstimatorTest, DisconnectedRobotIsUnobservableOthersAnswered) {
   }
 }
 
+// Robot 2 keeps 4 ranges to each of robots 0, 1 and 3, below
+// min_pair_ranges (6), so no pair answers it; together its 12 ranges
+// determine its frame.
+sim::TeamSimulation FewRangesToEach(uint64_t seed, bool noise) {
+  sim::TeamSimulation s = Simulate(4, 20, seed, noise);
+  std::vector<TeamRange> kept;
+  for (const TeamRange& range : s.problem.ranges) {
+    const bool touches = range.robot_a == 2 || range.robot_b == 2;
+    const int other = range.robot_a == 2 ? range.robot_b : range.robot_a;
+    const int node = range.robot_a == 2 ? range.node_a : range.node_b;
+    // Nodes other, other + 5, ...: spread over the run, different per robot.
+    if (!touches || (node >= other && (node - other) % 5 == 0)) {
+      kept.push_back(range);
+    }
+  }
+  s.problem.ranges = kept;
+  return s;
+}
+
+TEST(TeamEstimatorTest, RobotNoPairAnswersIsPlacedByAllItsRanges) {
+  // Noise-free: exact.
+  for (uint64_t seed : {31u, 32u}) {
+    const sim::TeamSimulation s = FewRangesToEach(seed, /*noise=*/false);
+    const TeamResult r = EstimateTeam(s.problem);
+    for (const TeamPairResult& pair : r.pairs) {
+      if (pair.robot_a == 2 || pair.robot_b == 2) {
+        ASSERT_EQ(pair.num_ranges, 4);
+        EXPECT_FALSE(pair.pairwise_ran);
+      }
+    }
+    bool multilateration = false;
+    for (const TeamStage& stage : r.stages) {
+      multilateration = multilateration || stage.name == "multilateration";
+    }
+    EXPECT_TRUE(multilateration);
+    ASSERT_TRUE(r.status.ok())
+        << r.status.ToString() << " " << r.robots[2].status.ToString();
+    for (int k = 1; k < 4; ++k) {
+      EXPECT_LT(Difference(r.robots[k].frame, s.TrueFrame(0, k)).norm(), 1e-6)
+          << "seed " << seed << ", robot " << k;
+    }
+    EXPECT_EQ(r.robots[2].num_ranges, 12);
+  }
+  // Noisy: ok with the truth inside 3 sigma whenever its covariance is
+  // small enough to be ok; most seeds are.
+  int ok = 0;
+  for (uint64_t seed = 40; seed < 50; ++seed) {
+    const sim::TeamSimulation s = FewRangesToEach(seed, /*noise=*/true);
+    const TeamResult r = EstimateTeam(s.problem);
+    const TeamRobotResult& c = r.robots[2];
+    ASSERT_TRUE(c.status.ok() || c.status.code() == StatusCode::kUnobservable ||
+                c.status.code() == StatusCode::kAmbiguous)
+        << c.status.ToString();
+    if (!c.status.ok()) continue;
+    ++ok;
+    ASSERT_TRUE(c.has_covariance);
+    EXPECT_LT(Mahalanobis2(c.frame, s.TrueFrame(0, 2), c.covariance), 14.16)
+        << "seed " << seed;
+  }
+  std::printf("robot placed by all its ranges: ok in %d of 10 noisy teams\n",
+              ok);
+  EXPECT_GE(ok, 7);
+}
+
 // Ranges of one pair biased by a metre (e.g. a miscalibrated radio): the
 // other robots stay within 3 sigma of the clean answer, and of the truth.
 TEST(TeamEstimatorTest, CorruptedPairDoesNotMoveTheOthers) {

@@ -19,6 +19,11 @@
 //      frames as parameter blocks (the reference's held at the identity);
 //      a pair whose ranges do not fit the joint optimum (chi-square test)
 //      is dropped and the problem solved again;
+//   5a. multilateration: a robot that no chain of pairs connects but that
+//      has at least `min_pair_ranges` ranges to the connected robots (a
+//      few to each of several) is placed by the two-robot pipeline on a
+//      range-only problem against their nodes at the joint optimum, and
+//      joins the joint problem (most ranges first, until none is left);
 //   6. restarts for robots anchored only by weak (unobservable) pairwise
 //      answers: each of their pairs' poses and eight headings, one robot at
 //      a time, then `weak_restarts` random starts of all of them at once;
@@ -228,6 +233,7 @@ struct TeamRangeBias {
 struct TeamStage {
   // In order: "pairwise", "cycles", "synchronization", "joint" (one per
   // solve; cycles and synchronization again after a pair is dropped),
+  // "multilateration" (when run; cost: the joint cost after it),
   // "restarts" (when run), "covariance", "ambiguity".
   std::string name;
   double cost = 0.0;  // "joint": Ceres' final cost; 0 for the others
