@@ -340,7 +340,8 @@ Status ParseRefineOptions(bool refine, RefineOptions* options) {
 }
 
 int Run(int argc, char** argv) {
-  // Team mode: a .pyfg or .pyfg.gz input (team_cli.h, docs/team.md).
+  // Team mode: a .pyfg or .pyfg.gz input, or a team JSON (its "robots"
+  // have "poses"), or --team (team_cli.h, docs/team.md).
   if (IsTeamInput(argc, argv)) return RunTeamCli(argc, argv);
   gflags::SetUsageMessage(kUsage);
   gflags::SetVersionString(RANGEPOSE_VERSION);

@@ -5,10 +5,12 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <vector>
 
 #include "json_io.h"
+#include "team_json_io.h"
 
 namespace rangepose {
 namespace cli {
@@ -40,16 +42,44 @@ json MatrixJson(const Eigen::Matrix3d& m) {
 const char kTeamUsage[] =
     "rangepose --input=FILE.pyfg[.gz] [--output=FILE|-] [--reference=ID]\n"
     "          [--skip_landmark_ranges] [--vertices_as_initial_guess]\n"
-    "          [--no_covariance]\n"
+    "          [--no_covariance] [--write_team_json=FILE]\n"
+    "rangepose --input=TEAM.json|- [--team] [--output=FILE|-]\n"
+    "          [--reference=ID] [--no_covariance]\n"
     "Team mode: every robot's odometry frame in the reference robot's frame\n"
-    "(docs/team.md). Exit status: 0 all ok, 4 some ambiguous, 3 some\n"
-    "unobservable (the others answered), 2 bad input, 1 internal.\n";
+    "(docs/team.md). A JSON input whose robots have \"poses\" is a team\n"
+    "JSON; --team reads standard input as one. Exit status: 0 all ok, 4\n"
+    "some ambiguous, 3 some unobservable (the others answered), 2 bad\n"
+    "input, 1 internal.\n";
+
+// Reads a whole file, or standard input for "-".
+Status ReadText(const std::string& path, std::string* text) {
+  if (path == "-") {
+    text->assign(std::istreambuf_iterator<char>(std::cin),
+                 std::istreambuf_iterator<char>());
+    return Status::Ok();
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return Status::InvalidArgument("cannot open input file \"" + path + "\"");
+  }
+  text->assign(std::istreambuf_iterator<char>(in),
+               std::istreambuf_iterator<char>());
+  if (in.bad()) {
+    return Status::InvalidArgument("cannot read input file \"" + path + "\"");
+  }
+  return Status::Ok();
+}
+
+bool IsPyfgPath(const std::string& path) {
+  return EndsWith(path, ".pyfg") || EndsWith(path, ".pyfg.gz");
+}
 
 struct TeamFlags {
-  std::string input, output = "-", reference;
+  std::string input, output = "-", reference, write_team_json;
   bool skip_landmark_ranges = false;
   bool vertices = false;
   bool no_covariance = false;
+  bool team = false;
   bool help = false;
 };
 
@@ -102,6 +132,10 @@ Status ParseFlags(int argc, char** argv, TeamFlags* f) {
       s = flag(&f->vertices);
     } else if (name == "no_covariance") {
       s = flag(&f->no_covariance);
+    } else if (name == "team") {
+      s = flag(&f->team);
+    } else if (name == "write_team_json") {
+      s = value(&f->write_team_json);
     } else if (name == "help" || name == "h") {
       f->help = true;
     } else {
@@ -109,7 +143,7 @@ Status ParseFlags(int argc, char** argv, TeamFlags* f) {
           "unknown flag \"" + arg +
           "\" in team mode (flags: --input, --output, --reference, "
           "--skip_landmark_ranges, --vertices_as_initial_guess, "
-          "--no_covariance, --help)");
+          "--no_covariance, --write_team_json, --team, --help)");
     }
     if (!s.ok()) return s;
   }
@@ -155,7 +189,17 @@ bool IsTeamInput(int argc, char** argv) {
     if ((arg == "--input" || arg == "-input") && i + 1 < argc) {
       value = argv[i + 1];
     }
-    if (EndsWith(value, ".pyfg") || EndsWith(value, ".pyfg.gz")) return true;
+    if (arg == "--team" || arg == "-team" || arg == "--team=true" ||
+        arg == "--team=1") {
+      return true;
+    }
+    if (IsPyfgPath(value)) return true;
+    // A JSON file whose robots have "poses" (team_json_io.h).
+    std::string text;
+    if (!value.empty() && value != "-" && ReadText(value, &text).ok() &&
+        IsTeamJson(text)) {
+      return true;
+    }
   }
   return false;
 }
@@ -239,14 +283,46 @@ int RunTeamCli(int argc, char** argv) {
     return 0;
   }
   if (!s.ok()) return Fail(s, flags.output);
-  PyfgReadOptions read_options;
-  read_options.skip_landmark_ranges = flags.skip_landmark_ranges;
+  if (flags.input.empty()) {
+    return Fail(Status::InvalidArgument(
+                    "missing --input=FILE (.pyfg, .pyfg.gz or a team JSON; "
+                    "- reads a team JSON from standard input)"),
+                flags.output);
+  }
   PyfgFile file;
-  s = ReadPyfgFile(flags.input, read_options, &file);
-  if (!s.ok()) return Fail(s, flags.output);
-  for (const std::string& w : file.Warnings()) {
-    std::fprintf(stderr, "rangepose: warning: %s: %s\n", flags.input.c_str(),
-                 w.c_str());
+  const bool pyfg = IsPyfgPath(flags.input);
+  std::string json_reference;
+  if (pyfg) {
+    PyfgReadOptions read_options;
+    read_options.skip_landmark_ranges = flags.skip_landmark_ranges;
+    s = ReadPyfgFile(flags.input, read_options, &file);
+    if (!s.ok()) return Fail(s, flags.output);
+    for (const std::string& w : file.Warnings()) {
+      std::fprintf(stderr, "rangepose: warning: %s: %s\n", flags.input.c_str(),
+                   w.c_str());
+    }
+    if (!flags.write_team_json.empty()) {
+      s = Write(flags.write_team_json, TeamProblemJson(file.problem, ""));
+      if (!s.ok()) return Fail(s, flags.output);
+    }
+  } else {
+    if (flags.skip_landmark_ranges || flags.vertices ||
+        !flags.write_team_json.empty()) {
+      return Fail(Status::InvalidArgument(
+                      "--skip_landmark_ranges, --vertices_as_initial_guess "
+                      "and --write_team_json apply to pyfg input only"),
+                  flags.output);
+    }
+    std::string text;
+    s = ReadText(flags.input, &text);
+    if (s.ok()) s = ParseTeamJson(text, &file.problem, &json_reference);
+    if (!s.ok()) {
+      return Fail(Status::InvalidArgument(
+                      (flags.input == "-" ? "standard input" : flags.input) +
+                      ": " + s.message()),
+                  flags.output);
+    }
+    if (flags.reference.empty()) flags.reference = json_reference;
   }
   TeamOptions options;
   if (!flags.reference.empty()) {
@@ -280,7 +356,8 @@ int RunTeamCli(int argc, char** argv) {
   if (!result.status.ok()) {
     std::fprintf(stderr, "rangepose: %s\n", result.status.ToString().c_str());
   }
-  s = Write(flags.output, TeamReportJson(file.problem, result, &file));
+  s = Write(flags.output,
+            TeamReportJson(file.problem, result, pyfg ? &file : nullptr));
   if (!s.ok()) return Fail(s, "-");
   return ExitCode(result.status);
 }

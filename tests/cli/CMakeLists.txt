@@ -32,9 +32,13 @@ find_package(ZLIB REQUIRED)
 rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/pyfg_io_test.cc
   rangepose_pyfg_io ZLIB::ZLIB)
 
+# The team JSON reader and writer (team_json_io_test).
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/team_json_io_test.cc
+  rangepose_cli_team rangepose::testing)
+
 # The rangepose executable in team mode (team_cli_test).
 rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/team_cli_test.cc
-  rangepose_pyfg_io nlohmann_json::nlohmann_json)
+  rangepose_cli_team nlohmann_json::nlohmann_json)
 target_compile_definitions(team_cli_test PRIVATE
   RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>")
 add_dependencies(team_cli_test rangepose_cli)

@@ -16,6 +16,7 @@
 #include "pyfg_io.h"
 #include "rangepose/core/angle.h"
 #include "rangepose/testing/team_simulation.h"
+#include "team_json_io.h"
 
 namespace rangepose {
 namespace cli {
@@ -137,6 +138,96 @@ TEST_F(TeamCliTest, BadInputExitsTwoWithFileAndLine) {
   EXPECT_EQ(r.exit_code, 2);
   r = RunCli("--input=" + path + " --init=linear");
   EXPECT_EQ(r.exit_code, 2);  // a two-robot flag in team mode
+}
+
+// The same team as pyfg and as team JSON (written by the pyfg mode's
+// --write_team_json, and by TeamProblemJson): the same answers.
+TEST_F(TeamCliTest, TeamJsonGivesThePyfgAnswers) {
+  const sim::TeamSimulation s = Simulate(3, 8);
+  const std::string pyfg = Write(s, "team.pyfg");
+  const std::string converted = Dir() + "/converted.json";
+  const CliRun from_pyfg =
+      RunCli("--input=" + pyfg + " --write_team_json=" + converted);
+  ASSERT_EQ(from_pyfg.exit_code, 0) << from_pyfg.output;
+  const CliRun from_json = RunCli("--input=" + converted);
+  ASSERT_EQ(from_json.exit_code, 0) << from_json.output;
+  const nlohmann::json a = nlohmann::json::parse(from_pyfg.output);
+  const nlohmann::json b = nlohmann::json::parse(from_json.output);
+  ASSERT_EQ(a["robots"].size(), b["robots"].size());
+  for (size_t r = 0; r < a["robots"].size(); ++r) {
+    EXPECT_EQ(a["robots"][r]["id"], b["robots"][r]["id"]);
+    for (const char* f : {"x", "y", "theta"}) {
+      EXPECT_NEAR(a["robots"][r]["pose"][f].get<double>(),
+                  b["robots"][r]["pose"][f].get<double>(), 1e-9);
+    }
+  }
+  // The simulated problem itself (exact values), its reference in the
+  // document, and from standard input with --team.
+  const std::string direct = Dir() + "/direct.json";
+  {
+    std::ofstream out(direct);
+    out << TeamProblemJson(s.problem, "C");
+  }
+  const CliRun c = RunCli("--input=" + direct);
+  ASSERT_EQ(c.exit_code, 0) << c.output;
+  const nlohmann::json j = nlohmann::json::parse(c.output);
+  EXPECT_EQ(j["reference"], "C");
+  const CliRun piped = RunCli("--team --input=- < " + direct);
+  ASSERT_EQ(piped.exit_code, 0) << piped.output;
+  const nlohmann::json pj = nlohmann::json::parse(piped.output);
+  ASSERT_EQ(pj["robots"].size(), j["robots"].size());
+  for (size_t r = 0; r < j["robots"].size(); ++r) {
+    for (const char* f : {"x", "y", "theta"}) {
+      EXPECT_NEAR(pj["robots"][r]["pose"][f].get<double>(),
+                  j["robots"][r]["pose"][f].get<double>(), 1e-9);
+    }
+  }
+  const CliRun b_ref = RunCli("--input=" + direct + " --reference=A");
+  ASSERT_EQ(b_ref.exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(b_ref.output)["reference"], "A");
+  for (const auto& robot : j["robots"]) {
+    const int k = robot["id"].get<std::string>()[0] - 'A';
+    const Pose2 truth = s.TrueFrame(2, k);
+    EXPECT_LT(std::abs(robot["pose"]["x"].get<double>() - truth.x), 0.5);
+    EXPECT_LT(std::abs(robot["pose"]["y"].get<double>() - truth.y), 0.5);
+  }
+}
+
+TEST_F(TeamCliTest, BadTeamJsonExitsTwoWithTheFieldPath) {
+  const std::string path = Dir() + "/bad.json";
+  {
+    std::ofstream out(path);
+    out << R"({"robots": [{"id": "A", "poses": [[0, 0, 0]]},
+                          {"id": "B", "poses": [[0, 0, 0]]}],
+               "ranges": [{"from": "A", "from_node": 3, "to": "B",
+                           "to_node": 0, "range": 1, "sigma": 0.1}]})";
+  }
+  CliRun r = RunCli("--input=" + path);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["status"], "error");
+  EXPECT_NE(
+      j["message"].get<std::string>().find(path + ": ranges[0].from_node"),
+      std::string::npos)
+      << j["message"];
+  // A value EstimateTeam refuses (sigma <= 0), with the range's index.
+  {
+    std::ofstream out(path);
+    out << R"({"robots": [{"id": "A", "poses": [[0, 0, 0]]},
+                          {"id": "B", "poses": [[0, 0, 0]]}],
+               "ranges": [{"from": "A", "from_node": 0, "to": "B",
+                           "to_node": 0, "range": 1, "sigma": -1}]})";
+  }
+  r = RunCli("--input=" + path);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  j = nlohmann::json::parse(r.output);
+  EXPECT_NE(j["message"].get<std::string>().find("ranges[0].sigma"),
+            std::string::npos)
+      << j["message"];
+  r = RunCli("--input=" + path + " --vertices_as_initial_guess");
+  EXPECT_EQ(r.exit_code, 2);  // a pyfg-only flag
+  r = RunCli("--team --input=" + Dir() + "/missing.json");
+  EXPECT_EQ(r.exit_code, 2);
 }
 
 }  // namespace
