@@ -28,6 +28,9 @@ from ._rangepose import (  # noqa: F401
     Minimum,
     SdWlsResult,
     Stage,
+    TeamMinimum,
+    TeamResult,
+    TeamRobotResult,
     __version__,
     solve_linear,
     solve_sdwls,
@@ -40,8 +43,12 @@ __all__ = [
     "Minimum",
     "SdWlsResult",
     "Stage",
+    "TeamMinimum",
+    "TeamResult",
+    "TeamRobotResult",
     "estimate",
     "estimate_json",
+    "estimate_team",
     "solve_linear",
     "solve_sdwls",
 ]
@@ -129,3 +136,61 @@ def estimate_json(obj, *, init="sdwls", refine=True, loss=None,
         text, init, bool(refine), loss, float(loss_scale),
         bool(outlier_rejection), bool(covariance), bool(second_pass))
     return _json.loads(out)
+
+
+def estimate_team(robots, ranges, *, reference=None, covariance=True,
+                  min_pair_ranges=6):
+    """Every robot's odometry frame in the reference robot's frame
+    (``rangepose::EstimateTeam``, docs/team.md).
+
+    Args:
+        robots: a sequence of M >= 2 robots, each a dict (the team JSON's
+            fields) with "id" (a unique name), "poses" (K x 3: x, y, theta
+            of its nodes in its own odometry frame, poses[0] defines it)
+            and "increment_covariances" ((K - 1) x 3 x 3: the covariance of
+            the increment from node k to k + 1 in node k's frame; may be
+            left out when K = 1).
+        ranges: R x 6 rows (from_robot, from_node, to_robot, to_node,
+            range, sigma): robot indices into ``robots``, node indices into
+            their poses, the distance and its standard deviation (m).
+        reference: the reference robot's id (default the first robot).
+        covariance: compute the marginal and joint covariances.
+        min_pair_ranges: pairs with at least this many ranges are solved
+            by the two-robot pipeline (>= 3).
+
+    Returns:
+        TeamResult: ``status``, ``message``, ``reference``, ``cost``,
+        ``robots`` (one TeamRobotResult per input robot, reference
+        included, each with ``status``, ``pose``, ``covariance``,
+        ``minima``, ``lost_direction``), ``joint_covariance`` (3M x 3M or
+        None), ``cross_covariance(a, b)``, ``pairs``, ``stages``.
+
+    Raises:
+        ValueError: bad input (the message names robots[r] or ranges[i]).
+        RuntimeError: an internal error of the library.
+    """
+    ids, poses, covariances = [], [], []
+    for r, robot in enumerate(robots):
+        if not isinstance(robot, dict):
+            raise ValueError("robots[%d]: expected a dict with \"id\", "
+                             "\"poses\" and \"increment_covariances\"" % r)
+        unknown = set(robot) - {"id", "poses", "increment_covariances"}
+        if unknown:
+            raise ValueError("robots[%d]: unknown key(s) %s (allowed: id, "
+                             "poses, increment_covariances)"
+                             % (r, ", ".join(sorted(map(str, unknown)))))
+        if "id" not in robot or not isinstance(robot["id"], str):
+            raise ValueError("robots[%d].id: expected a string" % r)
+        if "poses" not in robot:
+            raise ValueError("robots[%d].poses: missing" % r)
+        ids.append(robot["id"])
+        poses.append(robot["poses"])
+        covariances.append(robot.get("increment_covariances"))
+    index = 0
+    if reference is not None:
+        if reference not in ids:
+            raise ValueError("reference: no robot has the id %r" %
+                             (reference,))
+        index = ids.index(reference)
+    return _rangepose._estimate_team(ids, poses, covariances, ranges, index,
+                                     bool(covariance), int(min_pair_ranges))

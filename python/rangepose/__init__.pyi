@@ -1,5 +1,5 @@
 # Type stubs of the rangepose package (python/rangepose/__init__.py).
-from typing import Any, Dict, Optional, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy.typing as npt
 
@@ -9,6 +9,9 @@ from ._rangepose import (
     Minimum as Minimum,
     SdWlsResult as SdWlsResult,
     Stage as Stage,
+    TeamMinimum as TeamMinimum,
+    TeamResult as TeamResult,
+    TeamRobotResult as TeamRobotResult,
     __version__ as __version__,
     solve_linear as solve_linear,
     solve_sdwls as solve_sdwls,
@@ -45,3 +48,12 @@ def estimate_json(
     covariance: bool = True,
     second_pass: bool = True,
 ) -> Dict[str, Any]: ...
+
+def estimate_team(
+    robots: Sequence[Mapping[str, Any]],
+    ranges: npt.ArrayLike,
+    *,
+    reference: Optional[str] = None,
+    covariance: bool = True,
+    min_pair_ranges: int = 6,
+) -> TeamResult: ...

@@ -29,6 +29,7 @@
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/sdwls_solver.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/solvers/team_estimator.h"
 #include "solve.h"
 
 #ifndef RANGEPOSE_VERSION
@@ -459,6 +460,111 @@ py::tuple SolveJsonPy(const std::string& text, const std::string& init,
   return py::make_tuple(json, StatusWord(status), status.message());
 }
 
+// ---------------------------------------------------------------- teams
+
+struct TeamPyResult {
+  TeamResult result;
+};
+
+// robots: ids, poses (K x 3 each), increment covariances ((K-1) x 3 x 3
+// each, or None for K = 1); ranges: R x 6 (robot, node, robot, node,
+// range, sigma) with robot indices into the robots.
+TeamPyResult EstimateTeamPy(const std::vector<std::string>& ids,
+                            const py::list& poses,
+                            const py::list& increment_covariances,
+                            const py::handle& ranges, int reference,
+                            bool covariance, int min_pair_ranges) {
+  TeamProblem problem;
+  if (static_cast<size_t>(py::len(poses)) != ids.size() ||
+      static_cast<size_t>(py::len(increment_covariances)) != ids.size()) {
+    ThrowValueError(
+        "robots: ids, poses and increment_covariances differ in "
+        "length");
+  }
+  for (std::size_t r = 0; r < ids.size(); ++r) {
+    TeamRobot robot;
+    robot.id = ids[r];
+    const std::string name = "robots[" + std::to_string(r) + "]";
+    py::ssize_t n = -1;
+    const Array p = ToArray(poses[r], (name + ".poses").c_str(), {-1, 3}, &n);
+    if (n < 1) ThrowValueError(name + ".poses: needs at least one pose");
+    for (py::ssize_t k = 0; k < n; ++k) {
+      robot.odometry.poses.push_back({p.at(k, 0), p.at(k, 1), p.at(k, 2)});
+    }
+    const py::handle c = increment_covariances[r];
+    if (c.is_none()) {
+      if (n > 1) {
+        ThrowValueError(name + ".increment_covariances: needed, shape (" +
+                        std::to_string(n - 1) + ", 3, 3)");
+      }
+    } else {
+      py::ssize_t increments = n - 1;
+      const Array a = ToArray(c, (name + ".increment_covariances").c_str(),
+                              {-1, 3, 3}, &increments);
+      for (py::ssize_t k = 0; k < increments; ++k) {
+        Eigen::Matrix3d m;
+        for (int i = 0; i < 3; ++i) {
+          for (int j = 0; j < 3; ++j) m(i, j) = a.at(k, i, j);
+        }
+        robot.odometry.increment_covariances.push_back(m);
+      }
+    }
+    problem.robots.push_back(std::move(robot));
+  }
+  py::ssize_t num_ranges = -1;
+  const Array g = ToArray(ranges, "ranges", {-1, 6}, &num_ranges);
+  const double m = static_cast<double>(ids.size());
+  for (py::ssize_t i = 0; i < num_ranges; ++i) {
+    const std::string name = "ranges[" + std::to_string(i) + "]";
+    const char* columns[4] = {"from robot", "from node", "to robot", "to node"};
+    int index[4];
+    for (int c = 0; c < 4; ++c) {
+      const double x = g.at(i, c);
+      const double bound = c % 2 == 0 ? m : 2147483647.0;
+      if (!(x == std::floor(x) && x >= 0.0 && x < bound)) {
+        ThrowValueError(name + ", column " + std::to_string(c) + " (" +
+                        columns[c] + "): expected an integer index" +
+                        (c % 2 == 0 ? " into robots (0.." +
+                                          std::to_string(ids.size() - 1) + ")"
+                                    : std::string(" >= 0")));
+      }
+      index[c] = static_cast<int>(x);
+    }
+    TeamRange range;
+    range.robot_a = index[0];
+    range.node_a = index[1];
+    range.robot_b = index[2];
+    range.node_b = index[3];
+    range.range = g.at(i, 4);
+    range.sigma = g.at(i, 5);
+    problem.ranges.push_back(range);
+  }
+  TeamOptions options;
+  options.reference = reference;
+  options.compute_covariance = covariance;
+  options.min_pair_ranges = min_pair_ranges;
+  TeamPyResult out;
+  {
+    py::gil_scoped_release release;
+    out.result = EstimateTeam(problem, options);
+  }
+  RaiseIfError(out.result.status);
+  return out;
+}
+
+py::array_t<double> PosesArray(const std::vector<Pose2>& poses) {
+  py::array_t<double> out(
+      {static_cast<py::ssize_t>(poses.size()), static_cast<py::ssize_t>(3)});
+  auto a = out.mutable_unchecked<2>();
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const auto i = static_cast<py::ssize_t>(k);
+    a(i, 0) = poses[k].x;
+    a(i, 1) = poses[k].y;
+    a(i, 2) = poses[k].theta;
+  }
+  return out;
+}
+
 std::string PoseRepr(const Pose2& p) {
   return "[" + std::to_string(p.x) + ", " + std::to_string(p.y) + ", " +
          std::to_string(p.theta) + "]";
@@ -728,6 +834,162 @@ PYBIND11_MODULE(_rangepose, m) {
                ", cost=" + std::to_string(r.result.cost) + ")";
       });
 
+  py::class_<TeamMinimum>(m, "TeamMinimum",
+                          "One minimum of the joint team cost for one "
+                          "robot's frame.")
+      .def_property_readonly(
+          "pose", [](const TeamMinimum& t) { return PoseArray(t.frame); },
+          "[x, y, theta] of the robot's frame in the reference's.")
+      .def_readonly("cost", &TeamMinimum::cost,
+                    "The joint cost, 1/2 sum of squared whitened residuals.")
+      .def_property_readonly(
+          "covariance",
+          [](const TeamMinimum& t) {
+            return OptionalMatrix3(t.has_covariance, t.covariance);
+          },
+          "3 x 3 covariance of (x, y, theta), or None.")
+      .def("__repr__", [](const TeamMinimum& t) {
+        return "TeamMinimum(pose=" + PoseRepr(t.frame) +
+               ", cost=" + std::to_string(t.cost) + ")";
+      });
+
+  py::class_<TeamRobotResult>(m, "TeamRobotResult", "One robot's answer.")
+      .def_readonly("id", &TeamRobotResult::id)
+      .def_property_readonly(
+          "status",
+          [](const TeamRobotResult& r) { return StatusWord(r.status); },
+          "\"ok\", \"ambiguous\" or \"unobservable\".")
+      .def_property_readonly(
+          "message",
+          [](const TeamRobotResult& r) { return r.status.message(); },
+          "Why, when the status is not \"ok\".")
+      .def_property_readonly(
+          "pose",
+          [](const TeamRobotResult& r) -> py::object {
+            if (r.minima.empty()) return py::none();
+            return PoseArray(r.frame);
+          },
+          "[x, y, theta] of its odometry frame in the reference's, or None "
+          "when it has no estimate.")
+      .def_property_readonly(
+          "covariance",
+          [](const TeamRobotResult& r) {
+            return OptionalMatrix3(r.has_covariance, r.covariance);
+          },
+          "3 x 3 marginal covariance of (x, y, theta), or None.")
+      .def_readonly("minima", &TeamRobotResult::minima,
+                    "Best first; minima[0] is pose. Two or more when "
+                    "ambiguous.")
+      .def_property_readonly(
+          "lost_direction",
+          [](const TeamRobotResult& r) -> py::object {
+            if (r.lost_direction.isZero()) return py::none();
+            return Vector3(r.lost_direction(0), r.lost_direction(1),
+                           r.lost_direction(2));
+          },
+          "Unobservable from a wide covariance: its widest direction in "
+          "(x / L, y / L, theta); None otherwise.")
+      .def_readonly("num_ranges", &TeamRobotResult::num_ranges,
+                    "Its ranges in the joint problem.")
+      .def_property_readonly(
+          "poses", [](const TeamRobotResult& r) { return PosesArray(r.poses); },
+          "K x 3: its refined node poses in its own frame (empty when "
+          "unanswered).")
+      .def("__repr__", [](const TeamRobotResult& r) {
+        return "TeamRobotResult(id='" + r.id + "', status='" +
+               StatusWord(r.status) + "', pose=" + PoseRepr(r.frame) + ")";
+      });
+
+  py::class_<TeamPyResult>(m, "TeamResult",
+                           "Every robot's frame in the reference robot's "
+                           "frame (rangepose::EstimateTeam).")
+      .def_property_readonly(
+          "status",
+          [](const TeamPyResult& r) { return StatusWord(r.result.status); },
+          "\"ok\"; \"unobservable\" when some robot is; else \"ambiguous\" "
+          "when some robot is.")
+      .def_property_readonly(
+          "message",
+          [](const TeamPyResult& r) { return r.result.status.message(); })
+      .def_property_readonly(
+          "reference",
+          [](const TeamPyResult& r) {
+            return r.result.robots[r.result.reference].id;
+          },
+          "The reference robot's id.")
+      .def_property_readonly(
+          "cost", [](const TeamPyResult& r) { return r.result.cost; },
+          "The final joint cost.")
+      .def_property_readonly(
+          "robots", [](const TeamPyResult& r) { return r.result.robots; },
+          "One TeamRobotResult per input robot, in input order (the "
+          "reference included: ok, identity, zero covariance).")
+      .def_property_readonly(
+          "joint_covariance",
+          [](const TeamPyResult& r) -> py::object {
+            if (!r.result.has_joint_covariance) return py::none();
+            const Eigen::MatrixXd& c = r.result.joint_covariance;
+            py::array_t<double> out({static_cast<py::ssize_t>(c.rows()),
+                                     static_cast<py::ssize_t>(c.cols())});
+            auto a = out.mutable_unchecked<2>();
+            for (Eigen::Index i = 0; i < c.rows(); ++i) {
+              for (Eigen::Index j = 0; j < c.cols(); ++j) a(i, j) = c(i, j);
+            }
+            return out;
+          },
+          "3M x 3M covariance of all frames (robot r at rows 3r..3r+2), or "
+          "None.")
+      .def(
+          "cross_covariance",
+          [](const TeamPyResult& r, int a, int b) {
+            const int m = static_cast<int>(r.result.robots.size());
+            if (a < 0 || b < 0 || a >= m || b >= m) {
+              ThrowValueError("cross_covariance: robot indices must be in 0.." +
+                              std::to_string(m - 1));
+            }
+            return Matrix3(r.result.CrossCovariance(a, b));
+          },
+          py::arg("a"), py::arg("b"),
+          "3 x 3 cross-covariance of the frames of robots a and b (indices; "
+          "zero when unavailable).")
+      .def_property_readonly(
+          "pairs",
+          [](const TeamPyResult& r) {
+            py::list out;
+            for (const TeamPairResult& p : r.result.pairs) {
+              py::dict d;
+              d["robots"] = py::make_tuple(r.result.robots[p.robot_a].id,
+                                           r.result.robots[p.robot_b].id);
+              d["num_ranges"] = p.num_ranges;
+              d["solved"] = p.solved;
+              d["weak"] = p.weak;
+              d["dropped"] = p.dropped;
+              d["pairwise_status"] =
+                  p.pairwise_ran
+                      ? py::object(py::str(StatusWord(p.pairwise_status)))
+                      : py::object(py::none());
+              out.append(d);
+            }
+            return out;
+          },
+          "Every pair with a range: dicts with robots, num_ranges, solved, "
+          "weak, dropped, pairwise_status (None when not run).")
+      .def_property_readonly(
+          "stages",
+          [](const TeamPyResult& r) {
+            py::list out;
+            for (const TeamStage& s : r.result.stages) {
+              out.append(py::make_tuple(s.name, s.cost, s.seconds));
+            }
+            return out;
+          },
+          "(name, cost, seconds) of each stage in the order run.")
+      .def("__repr__", [](const TeamPyResult& r) {
+        return "TeamResult(status='" + StatusWord(r.result.status) +
+               "', reference='" + r.result.robots[r.result.reference].id +
+               "', robots=" + std::to_string(r.result.robots.size()) + ")";
+      });
+
   m.def(
       "solve_sdwls", &SolveSdWlsPy, py::arg("u"), py::arg("v"),
       py::arg("ranges"), py::arg("sigmas") = py::none(),
@@ -748,6 +1010,10 @@ Returns an SdWlsResult. Raises ValueError on bad input.)doc");
         py::arg("init"), py::arg("initial_pose"), py::arg("refine"),
         py::arg("loss"), py::arg("loss_scale"), py::arg("outlier_rejection"),
         py::arg("covariance"), py::arg("second_pass"));
+  m.def("_estimate_team", &EstimateTeamPy, py::arg("ids"), py::arg("poses"),
+        py::arg("increment_covariances"), py::arg("ranges"),
+        py::arg("reference"), py::arg("covariance"),
+        py::arg("min_pair_ranges"));
   m.def("_solve_json", &SolveJsonPy, py::arg("text"), py::arg("init"),
         py::arg("refine"), py::arg("loss"), py::arg("loss_scale"),
         py::arg("outlier_rejection"), py::arg("covariance"),
