@@ -132,6 +132,7 @@ double Median(std::vector<double> v) {
 int main(int argc, char** argv) {
   gflags::SetUsageMessage("team_mrclam --input=FILE.pyfg[.gz]");
   gflags::ParseCommandLineFlags(&argc, &argv, true);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress, window by window
   if (FLAGS_input.empty()) {
     std::fprintf(stderr, "team_mrclam: give --input=FILE.pyfg[.gz]\n");
     return 2;
@@ -157,9 +158,18 @@ int main(int argc, char** argv) {
   struct Stats {
     std::vector<double> team_pos, team_deg, chain_pos, chain_deg, nees;
     int ok = 0, ambiguous = 0, unobservable = 0, inside = 0, chained = 0;
+    // Over the robot-windows answered ok only.
+    std::vector<double> ok_pos, ok_deg;
+    int ok_inside = 0;
   };
   std::vector<Stats> stats(m);
   std::map<std::string, int> pair_statuses;  // two-robot answers by status
+  // Why the two-robot answers are unobservable (from their messages).
+  std::map<std::string, int> pair_reasons;
+  // Chained pairwise vs team on the robot-windows where pairs answer.
+  std::vector<double> both_chain_pos, both_chain_deg, both_team_pos,
+      both_team_deg;
+  int both_chain_inside = 0, both_team_inside = 0;
   int window = 0;
   for (double t0 = t_begin;
        t0 + 0.5 * FLAGS_window_seconds < t_end && window < FLAGS_max_windows;
@@ -185,6 +195,27 @@ int main(int argc, char** argv) {
     for (const auto& p : r.pairs) {
       if (p.pairwise_ran) {
         ++pair_statuses[rangepose::StatusCodeName(p.pairwise_status.code())];
+        if (p.pairwise_status.code() == rangepose::StatusCode::kUnobservable) {
+          const std::string& msg = p.pairwise_status.message();
+          const char* reason = "other";
+          if (msg.find("rigid formation") != std::string::npos) {
+            reason = "rigid formation";
+          } else if (msg.find("max_standard_deviation") != std::string::npos) {
+            reason = msg.find("the rotation") != std::string::npos
+                         ? "heading sd above max_standard_deviation"
+                     : msg.find("the translation") != std::string::npos
+                         ? "translation sd above max_standard_deviation"
+                         : "combined sd above max_standard_deviation";
+          } else if (msg.find("distinct pairs of places") !=
+                     std::string::npos) {
+            reason = "fewer than 3 distinct places";
+          } else if (msg.find("undetermined") != std::string::npos) {
+            reason = "rank deficient";
+          }
+          ++pair_reasons[reason];
+        }
+      } else if (p.num_ranges > 0) {
+        ++pair_reasons["fewer than min_pair_ranges ranges (not run)"];
       }
     }
     const std::vector<Pose2> truth = rangepose::cli::FramesFromVertices(w, 0);
@@ -222,6 +253,32 @@ int main(int argc, char** argv) {
           st.inside += e < 14.16;
           std::snprintf(cell, sizeof(cell), "%.2f", e);
           nees = cell;
+          if (robot.status.ok()) st.ok_inside += e < 14.16;
+        }
+        if (robot.status.ok()) {
+          st.ok_pos.push_back(st.team_pos.back());
+          st.ok_deg.push_back(st.team_deg.back());
+        }
+      }
+      if (hops[k] > 0 && !robot.minima.empty()) {
+        // Where pairs answer: chained pairs against the team estimate;
+        // "inside" uses the team's covariance for both (chained pairs have
+        // no covariance of their own).
+        const double dp =
+            std::hypot(chain[k].x - truth[k].x, chain[k].y - truth[k].y);
+        both_chain_pos.push_back(dp);
+        both_chain_deg.push_back(
+            std::abs(rangepose::WrapAngle(chain[k].theta - truth[k].theta)) *
+            180.0 / M_PI);
+        both_team_pos.push_back(st.team_pos.back());
+        both_team_deg.push_back(st.team_deg.back());
+        if (robot.has_covariance) {
+          const Eigen::Vector3d dc(
+              chain[k].x - truth[k].x, chain[k].y - truth[k].y,
+              rangepose::WrapAngle(chain[k].theta - truth[k].theta));
+          both_chain_inside +=
+              dc.dot(robot.covariance.ldlt().solve(dc)) < 14.16;
+          both_team_inside += st.nees.empty() ? 0 : st.nees.back() < 14.16;
         }
       }
       if (hops[k] > 0) {
@@ -297,11 +354,36 @@ int main(int argc, char** argv) {
                   Median(st.chain_pos), Median(st.chain_deg), st.chained);
     summary << line;
   }
+  summary << "\nOnly the robot-windows answered ok:\n\n| robot | ok | median "
+             "error (m, deg) | truth inside 3 sigma |\n|---|---|---|---|\n";
+  for (int k = 1; k < m; ++k) {
+    const Stats& st = stats[k];
+    char line[256];
+    std::snprintf(line, sizeof(line), "| %s | %d | %.3f, %.2f | %d of %d |\n",
+                  file.problem.robots[k].id.c_str(), st.ok, Median(st.ok_pos),
+                  Median(st.ok_deg), st.ok_inside, st.ok);
+    summary << line;
+  }
   summary << "\nTwo-robot answers of the pairs with enough ranges:";
   for (const auto& [name, count] : pair_statuses) {
     summary << " " << count << " " << name << ";";
   }
-  summary << "\n";
+  summary << "\n\nWhy pairs give no answer (pair-windows):";
+  for (const auto& [name, count] : pair_reasons) {
+    summary << " " << count << " " << name << ";";
+  }
+  {
+    char line[512];
+    std::snprintf(line, sizeof(line),
+                  "\n\nRobot-windows where chained pairs answer: %zu; "
+                  "median error chained pairs %.3f m, %.2f deg, team %.3f m, "
+                  "%.2f deg; truth inside the team's 3-sigma region: chained "
+                  "%d, team %d\n",
+                  both_chain_pos.size(), Median(both_chain_pos),
+                  Median(both_chain_deg), Median(both_team_pos),
+                  Median(both_team_deg), both_chain_inside, both_team_inside);
+    summary << line;
+  }
   summary.close();
   std::printf("wrote %s/team_windows.md and team_summary.md\n",
               FLAGS_out_dir.c_str());
