@@ -198,7 +198,9 @@ int main(int argc, char** argv) {
         if (p.pairwise_status.code() == rangepose::StatusCode::kUnobservable) {
           const std::string& msg = p.pairwise_status.message();
           const char* reason = "other";
-          if (msg.find("rigid formation") != std::string::npos) {
+          // The input check's message (the diagnosis' own advice also
+          // mentions "rigid formation").
+          if (msg.find("moved in rigid formation (u_i") != std::string::npos) {
             reason = "rigid formation";
           } else if (msg.find("max_standard_deviation") != std::string::npos) {
             reason = msg.find("the rotation") != std::string::npos
