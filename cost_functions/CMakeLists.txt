@@ -5,6 +5,7 @@ add_library(rangepose_cost_functions STATIC
   src/odometry_residual.cc
   src/pose2_manifold.cc
   src/range_residual.cc
+  src/team_range_residual.cc
 )
 add_library(rangepose::cost_functions ALIAS rangepose_cost_functions)
 set_target_properties(rangepose_cost_functions PROPERTIES

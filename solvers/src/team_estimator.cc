@@ -114,15 +114,12 @@ Status CheckInput(const TeamProblem& problem, const TeamOptions& options) {
     if (!(std::isfinite(r.sigma) && r.sigma > 0.0)) {
       return Status::InvalidArgument(name + ".sigma must be finite and > 0");
     }
-    // TODO(issue 16): antenna lever arms inside the residuals.
-    if (!r.antenna_a.isZero(0.0) || !r.antenna_b.isZero(0.0)) {
+    if (!r.antenna_a.allFinite() || !r.antenna_b.allFinite()) {
       return Status::InvalidArgument(
-          name + ": antenna offsets are not supported by this build yet");
+          name +
+          ".antenna_a / antenna_b must be finite (the antennas' lever arms "
+          "in their robots' body frames, m)");
     }
-  }
-  if (problem.estimate_range_bias) {
-    return Status::InvalidArgument(
-        "range bias estimation is not supported by this build yet");
   }
   return Status::Ok();
 }
@@ -151,6 +148,59 @@ Status InitialFrames(const TeamProblem& problem, const TeamOptions& options,
                                                result->pairs, usable, frames);
   result->stages.push_back({"synchronization", 0.0, Seconds(start)});
   return s;
+}
+
+// TeamResult::range_biases: every pair with ranges in the joint problem.
+// The bias is separable from the geometry when its marginal variance is at
+// most max_bias_variance_inflation times the variance it would have with the
+// frames and poses known, 1 / sum_i sigma_i^-2 (dr_i/db = 1 / sigma_i): the
+// ratio is 1 / (1 - rho^2), rho the multiple correlation of the bias with
+// the other blocks in the joint information. When the ranges barely vary,
+// a change of the bias is matched by a change of the distances and the
+// ratio grows without bound.
+void ReportBiases(const TeamProblem& problem, const TeamOptions& options,
+                  const std::vector<internal::TeamPairRanges>& groups,
+                  const TeamJointSetup& setup, const TeamState& state,
+                  const std::vector<double>* variances, TeamResult* result) {
+  for (size_t p = 0; p < groups.size(); ++p) {
+    double information = 0.0;  // sum of 1 / sigma^2 of its active ranges
+    for (int i : groups[p].ranges) {
+      if (!setup.active_ranges[i]) continue;
+      information += 1.0 / (problem.ranges[i].sigma * problem.ranges[i].sigma);
+    }
+    if (information == 0.0) continue;
+    TeamRangeBias b;
+    b.robot_a = groups[p].robot_a;
+    b.robot_b = groups[p].robot_b;
+    b.value = state.biases[p];
+    const std::string pair = "range bias of ('" + problem.robots[b.robot_a].id +
+                             "', '" + problem.robots[b.robot_b].id + "')";
+    const double variance =
+        variances != nullptr ? (*variances)[p] : static_cast<double>(NAN);
+    if (!(std::isfinite(variance) && variance >= 0.0)) {
+      b.sigma = NAN;
+      b.observable = false;
+      b.message = pair +
+                  ": no covariance (the joint problem is rank deficient or "
+                  "the covariance was not computed)";
+    } else {
+      b.sigma = std::sqrt(variance);
+      const double inflation = variance * information;
+      if (!(inflation <= options.max_bias_variance_inflation)) {
+        b.observable = false;
+        std::ostringstream msg;
+        msg << pair << ": not separable from the geometry (its variance is "
+            << inflation << " times what it would be with the poses known, "
+            << "above max_bias_variance_inflation "
+            << options.max_bias_variance_inflation
+            << "): the distances hardly vary, so a bias and a change of "
+               "distance explain the ranges alike; move the robots over a "
+               "wider span of distances";
+        b.message = msg.str();
+      }
+    }
+    result->range_biases.push_back(b);
+  }
 }
 
 }  // namespace
@@ -188,6 +238,8 @@ bool TeamOptions::IsValid(std::string* error) const {
     message = "pair_fit_probability must be 0 (off) or in (0, 1)";
   } else if (!(ambiguity_probability == 0.0 || in01(ambiguity_probability))) {
     message = "ambiguity_probability must be 0 (off) or in (0, 1)";
+  } else if (!(max_bias_variance_inflation >= 1.0)) {
+    message = "max_bias_variance_inflation must be >= 1 (inf: never flag)";
   } else if (weak_restarts < 0) {
     message = "weak_restarts must be >= 0";
   } else if (!(max_standard_deviation > 0.0)) {
@@ -294,6 +346,14 @@ TeamResult EstimateTeam(const TeamProblem& problem,
     }
   };
   set_ranges();
+  if (problem.estimate_range_bias) {
+    setup.bias_of_range.assign(problem.ranges.size(), -1);
+    for (size_t p = 0; p < groups.size(); ++p) {
+      for (int i : groups[p].ranges) {
+        setup.bias_of_range[i] = static_cast<int>(p);
+      }
+    }
+  }
   TeamState state = internal::InitialTeamState(problem, frames);
   const bool any_answered =
       std::count(connected.begin(), connected.end(), true) > 1;
@@ -316,7 +376,7 @@ TeamResult EstimateTeam(const TeamProblem& problem,
           continue;
         }
         pr.joint_cost =
-            internal::TeamRangeCost(problem, groups[p].ranges, state);
+            internal::TeamRangeCost(problem, setup, groups[p].ranges, state);
         pr.fit_bound = 0.5 * ChiSquareQuantile(options.pair_fit_probability,
                                                pr.num_ranges);
         const double ratio = pr.joint_cost / pr.fit_bound;
@@ -463,12 +523,18 @@ TeamResult EstimateTeam(const TeamProblem& problem,
   start = std::chrono::steady_clock::now();
   Eigen::MatrixXd joint = Eigen::MatrixXd::Zero(3 * m, 3 * m);
   bool have_covariance = false;
+  std::vector<double> bias_variances;
   if (options.compute_covariance && any_answered) {
-    have_covariance =
-        internal::TeamFrameCovariance(problem, setup, state, &joint);
+    have_covariance = internal::TeamFrameCovariance(
+        problem, setup, state, &joint,
+        problem.estimate_range_bias ? &bias_variances : nullptr);
     result.has_joint_covariance = have_covariance;
     if (have_covariance) result.joint_covariance = joint;
     result.stages.push_back({"covariance", 0.0, Seconds(start)});
+  }
+  if (problem.estimate_range_bias && any_answered) {
+    ReportBiases(problem, options, groups, setup, state,
+                 have_covariance ? &bias_variances : nullptr, &result);
   }
 
   // 6. Ambiguity: the other minima of the pairwise answers as starts of the

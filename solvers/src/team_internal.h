@@ -63,10 +63,13 @@ Status SynchronizeFrames(int num_robots, int reference,
 
 // --- team_joint.cc ---
 
-// The state of the joint problem: frames and every robot's node poses.
+// The state of the joint problem: frames, every robot's node poses, and
+// with TeamProblem::estimate_range_bias one range bias per pair (indexed as
+// GroupTeamPairs; empty otherwise).
 struct TeamState {
   std::vector<std::array<double, 3>> frames;
   std::vector<std::vector<std::array<double, 3>>> poses;
+  std::vector<double> biases;
   double cost = 0.0;
 };
 
@@ -75,9 +78,12 @@ struct TeamJointSetup {
   int reference = 0;
   std::vector<bool> active_robots;
   std::vector<bool> active_ranges;  // per problem.ranges
+  // Per problem.ranges: its pair's index into TeamState::biases when the
+  // bias is estimated; empty (no bias) otherwise.
+  std::vector<int> bias_of_range;
 };
 
-// Dead-reckoned poses and the given frames.
+// Dead-reckoned poses, the given frames, biases 0.
 TeamState InitialTeamState(const TeamProblem& problem,
                            const std::vector<Pose2>& frames);
 
@@ -87,14 +93,18 @@ Status SolveTeamJoint(const TeamProblem& problem, const TeamJointSetup& setup,
                       TeamState* state, int* iterations);
 
 // 1/2 sum of squared whitened range residuals of the given ranges at state.
-double TeamRangeCost(const TeamProblem& problem, const std::vector<int>& ranges,
-                     const TeamState& state);
+double TeamRangeCost(const TeamProblem& problem, const TeamJointSetup& setup,
+                     const std::vector<int>& ranges, const TeamState& state);
 
 // Covariance of the active frames (3M x 3M, zero rows for inactive robots
-// and the reference). False when Ceres cannot compute it (rank deficient).
+// and the reference), marginal over the node poses and the biases. With
+// bias_variances (may be null): the marginal variance of every bias block
+// in the problem (NaN for the others). False when Ceres cannot compute it
+// (rank deficient).
 bool TeamFrameCovariance(const TeamProblem& problem,
                          const TeamJointSetup& setup, const TeamState& state,
-                         Eigen::MatrixXd* covariance);
+                         Eigen::MatrixXd* covariance,
+                         std::vector<double>* bias_variances = nullptr);
 
 }  // namespace internal
 }  // namespace rangepose

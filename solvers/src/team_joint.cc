@@ -1,7 +1,6 @@
 // The joint maximum-likelihood problem of a team (docs/team.md, "Joint
 // problem"): the cost (5) summed over all ranges, with every robot's frame
 // F_r and node poses x_{r,k} as blocks, plus the odometry residuals.
-#include <ceres/autodiff_cost_function.h>
 #include <ceres/covariance.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
@@ -12,51 +11,28 @@
 
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/pose2_manifold.h"
+#include "rangepose/cost_functions/team_range_residual.h"
 #include "team_internal.h"
 
 namespace rangepose {
 namespace internal {
 namespace {
 
-// r = (|F_a x_a - F_b x_b| - z) / sigma over the positions of two nodes
-// mapped to the reference frame. Zero gradient at coincident positions.
-class TeamRangeFunctor {
- public:
-  TeamRangeFunctor(double range, double sigma)
-      : range_(range), inv_sigma_(1.0 / sigma) {}
+// The bias block of range i, or -1 (no bias estimated).
+int BiasIndex(const TeamJointSetup& setup, int i) {
+  return setup.bias_of_range.empty() ? -1 : setup.bias_of_range[i];
+}
 
-  template <typename T>
-  bool operator()(const T* frame_a, const T* pose_a, const T* frame_b,
-                  const T* pose_b, T* residual) const {
-    using std::cos;
-    using std::sin;
-    using std::sqrt;
-    const T ca = cos(frame_a[2]), sa = sin(frame_a[2]);
-    const T cb = cos(frame_b[2]), sb = sin(frame_b[2]);
-    const T dx = frame_a[0] + ca * pose_a[0] - sa * pose_a[1] -
-                 (frame_b[0] + cb * pose_b[0] - sb * pose_b[1]);
-    const T dy = frame_a[1] + sa * pose_a[0] + ca * pose_a[1] -
-                 (frame_b[1] + sb * pose_b[0] + cb * pose_b[1]);
-    const T d2 = dx * dx + dy * dy;
-    if (d2 < T(1e-24)) {
-      residual[0] = T(-range_ * inv_sigma_);
-      return true;
-    }
-    residual[0] = (sqrt(d2) - range_) * inv_sigma_;
-    return true;
-  }
-
- private:
-  double range_;
-  double inv_sigma_;
-};
-
-double RangeResidual(const TeamRange& r, const TeamState& s) {
-  const TeamRangeFunctor f(r.range, r.sigma);
-  double residual = 0.0;
-  f(s.frames[r.robot_a].data(), s.poses[r.robot_a][r.node_a].data(),
-    s.frames[r.robot_b].data(), s.poses[r.robot_b][r.node_b].data(), &residual);
-  return residual;
+// r = (|q_a - q_b| + b - z) / sigma, q the antennas mapped to the reference
+// frame (cost_functions/team_range_residual.h); b the pair's bias or 0.
+double RangeResidual(const TeamProblem& problem, const TeamJointSetup& setup,
+                     int i, const TeamState& s) {
+  const TeamRange& r = problem.ranges[i];
+  const int bias = BiasIndex(setup, i);
+  return TeamRangeResidual::Residual(
+      r.range, r.sigma, r.antenna_a, r.antenna_b, s.frames[r.robot_a].data(),
+      s.poses[r.robot_a][r.node_a].data(), s.frames[r.robot_b].data(),
+      s.poses[r.robot_b][r.node_b].data(), bias >= 0 ? s.biases[bias] : 0.0);
 }
 
 // Builds the problem over the blocks of `state` (which must outlive it).
@@ -92,13 +68,18 @@ std::unique_ptr<ceres::Problem> BuildProblem(const TeamProblem& problem,
   for (size_t i = 0; i < problem.ranges.size(); ++i) {
     if (!setup.active_ranges[i]) continue;
     const TeamRange& r = problem.ranges[i];
-    auto* cost =
-        new ceres::AutoDiffCostFunction<TeamRangeFunctor, 1, 3, 3, 3, 3>(
-            new TeamRangeFunctor(r.range, r.sigma));
-    out->AddResidualBlock(cost, nullptr, state->frames[r.robot_a].data(),
-                          state->poses[r.robot_a][r.node_a].data(),
-                          state->frames[r.robot_b].data(),
-                          state->poses[r.robot_b][r.node_b].data());
+    const int bias = BiasIndex(setup, static_cast<int>(i));
+    ceres::CostFunction* cost = nullptr;
+    // Checked by the input checks: finite ranges, sigmas and antennas.
+    CHECK(TeamRangeResidual::Create(r.range, r.sigma, r.antenna_a, r.antenna_b,
+                                    bias >= 0, &cost)
+              .ok());
+    std::vector<double*> blocks = {state->frames[r.robot_a].data(),
+                                   state->poses[r.robot_a][r.node_a].data(),
+                                   state->frames[r.robot_b].data(),
+                                   state->poses[r.robot_b][r.node_b].data()};
+    if (bias >= 0) blocks.push_back(&state->biases[bias]);
+    out->AddResidualBlock(cost, nullptr, blocks);
   }
   return out;
 }
@@ -117,6 +98,9 @@ TeamState InitialTeamState(const TeamProblem& problem,
       s.poses[r].push_back({p.x, p.y, p.theta});
     }
   }
+  if (problem.estimate_range_bias) {
+    s.biases.assign(GroupTeamPairs(problem).size(), 0.0);
+  }
   return s;
 }
 
@@ -134,11 +118,11 @@ Status SolveTeamJoint(const TeamProblem& problem, const TeamJointSetup& setup,
   return Status::Ok();
 }
 
-double TeamRangeCost(const TeamProblem& problem, const std::vector<int>& ranges,
-                     const TeamState& state) {
+double TeamRangeCost(const TeamProblem& problem, const TeamJointSetup& setup,
+                     const std::vector<int>& ranges, const TeamState& state) {
   double cost = 0.0;
   for (int i : ranges) {
-    const double r = RangeResidual(problem.ranges[i], state);
+    const double r = RangeResidual(problem, setup, i, state);
     cost += 0.5 * r * r;
   }
   return cost;
@@ -146,7 +130,8 @@ double TeamRangeCost(const TeamProblem& problem, const std::vector<int>& ranges,
 
 bool TeamFrameCovariance(const TeamProblem& problem,
                          const TeamJointSetup& setup, const TeamState& state,
-                         Eigen::MatrixXd* covariance) {
+                         Eigen::MatrixXd* covariance,
+                         std::vector<double>* bias_variances) {
   TeamState copy = state;
   std::unique_ptr<ceres::Problem> p = BuildProblem(problem, setup, &copy);
   const int m = static_cast<int>(problem.robots.size());
@@ -155,13 +140,27 @@ bool TeamFrameCovariance(const TeamProblem& problem,
     if (setup.active_robots[r] && r != setup.reference) free.push_back(r);
   }
   covariance->setZero(3 * m, 3 * m);
-  if (free.empty()) return true;
+  // The bias blocks in the problem (pairs with active ranges): their
+  // marginal variances; the frames' covariances are marginals over them.
+  std::vector<int> biases;
+  if (bias_variances != nullptr) {
+    bias_variances->assign(copy.biases.size(), NAN);
+    for (size_t b = 0; b < copy.biases.size(); ++b) {
+      if (p->HasParameterBlock(&copy.biases[b])) {
+        biases.push_back(static_cast<int>(b));
+      }
+    }
+  }
+  if (free.empty() && biases.empty()) return true;
   std::vector<std::pair<const double*, const double*>> blocks;
   for (size_t i = 0; i < free.size(); ++i) {
     for (size_t j = i; j < free.size(); ++j) {
       blocks.emplace_back(copy.frames[free[i]].data(),
                           copy.frames[free[j]].data());
     }
+  }
+  for (int b : biases) {
+    blocks.emplace_back(&copy.biases[b], &copy.biases[b]);
   }
   ceres::Covariance::Options options;
   options.algorithm_type = ceres::SPARSE_QR;
@@ -180,6 +179,13 @@ bool TeamFrameCovariance(const TeamProblem& problem,
       covariance->block<3, 3>(3 * free[i], 3 * free[j]) = B;
       covariance->block<3, 3>(3 * free[j], 3 * free[i]) = B.transpose();
     }
+  }
+  for (int b : biases) {
+    double v = NAN;
+    if (!c.GetCovarianceBlock(&copy.biases[b], &copy.biases[b], &v)) {
+      return false;
+    }
+    (*bias_variances)[b] = v;
   }
   *covariance = 0.5 * (*covariance + covariance->transpose());
   return covariance->allFinite();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <tuple>
 #include <utility>
 
 #include "rangepose/core/angle.h"
@@ -54,6 +55,8 @@ namespace {
 struct Merged {
   int node_a = 0;
   int node_b = 0;
+  Eigen::Vector2d antenna_a = Eigen::Vector2d::Zero();
+  Eigen::Vector2d antenna_b = Eigen::Vector2d::Zero();
   double weight = 0.0;  // sum of 1 / sigma^2
   double weighted_range = 0.0;
 };
@@ -64,15 +67,24 @@ EstimationProblem PairProblem(const TeamProblem& problem,
                               const TeamPairRanges& pair, int min_ranges) {
   const OdometryChain& chain_a = problem.robots[pair.robot_a].odometry;
   const OdometryChain& chain_b = problem.robots[pair.robot_b].odometry;
-  std::map<std::pair<int, int>, Merged> merged;
+  // Ranges between the same two antenna positions (nodes and lever arms)
+  // are merged; distinct antennas at one node are distinct places.
+  using Key = std::tuple<int, int, double, double, double, double>;
+  std::map<Key, Merged> merged;
+  bool antennas = false;
   for (int index : pair.ranges) {
     const TeamRange& r = problem.ranges[index];
     const bool flip = r.robot_a != pair.robot_a;
     const int na = flip ? r.node_b : r.node_a;
     const int nb = flip ? r.node_a : r.node_b;
-    Merged& m = merged[{na, nb}];
+    const Eigen::Vector2d& aa = flip ? r.antenna_b : r.antenna_a;
+    const Eigen::Vector2d& ab = flip ? r.antenna_a : r.antenna_b;
+    antennas = antennas || !aa.isZero(0.0) || !ab.isZero(0.0);
+    Merged& m = merged[Key{na, nb, aa.x(), aa.y(), ab.x(), ab.y()}];
     m.node_a = na;
     m.node_b = nb;
+    m.antenna_a = aa;
+    m.antenna_b = ab;
     const double w = 1.0 / (r.sigma * r.sigma);
     m.weight += w;
     m.weighted_range += w * r.range;
@@ -89,7 +101,12 @@ EstimationProblem PairProblem(const TeamProblem& problem,
     }
   }
   EstimationProblem out;
-  const bool odometry = static_cast<int>(ordered.size()) >= min_ranges;
+  // The two-robot problem with odometry has its ranges at the chains'
+  // positions: with lever arms it is given the antennas' dead-reckoned
+  // positions without odometry (the joint problem then carries them in the
+  // residuals with the chains).
+  const bool odometry =
+      !antennas && static_cast<int>(ordered.size()) >= min_ranges;
   std::vector<int> use(list.size());
   std::iota(use.begin(), use.end(), 0);
   if (odometry) use = ordered;
@@ -97,8 +114,10 @@ EstimationProblem PairProblem(const TeamProblem& problem,
   for (size_t k = 0; k < use.size(); ++k) {
     const Merged& m = list[use[k]];
     RangeMeasurement rm;
-    rm.u = chain_a.poses[m.node_a].translation();
-    rm.v = chain_b.poses[m.node_b].translation();
+    rm.u = antennas ? chain_a.poses[m.node_a].Transform(m.antenna_a)
+                    : chain_a.poses[m.node_a].translation();
+    rm.v = antennas ? chain_b.poses[m.node_b].Transform(m.antenna_b)
+                    : chain_b.poses[m.node_b].translation();
     rm.range = m.weighted_range / m.weight;
     rm.sigma = 1.0 / std::sqrt(m.weight);
     out.measurements.push_back(rm);

@@ -122,6 +122,14 @@ struct TeamOptions {
   // As EstimatorOptions::max_standard_deviation, per robot (translation in
   // units of the RMS range, heading in radians). Default 0.5.
   double max_standard_deviation = 0.5;
+  // With TeamProblem::estimate_range_bias: a pair's bias is reported not
+  // observable (TeamRangeBias::observable false) when its marginal variance
+  // exceeds this many times the variance it would have with every pose
+  // known (1 / sum of 1 / sigma_i^2 over its ranges), i.e. when its
+  // correlation with the geometry in the joint information is above
+  // sqrt(1 - 1 / this). Default 100 (correlation 0.995; the sigma then is
+  // 10 times the known-geometry one).
+  double max_bias_variance_inflation = 100.0;
   // Start the joint problem from these frames (one per robot, pose of its
   // frame in the reference's; the reference's is ignored) instead of the
   // initial team estimate; pairwise answers are still computed for the
