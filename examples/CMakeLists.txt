@@ -17,3 +17,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/upf_rpe.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/two_robot_experiment.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/outlier_evaluation.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/team.cmake)
+# The NEES of EstimateStream over many simulated logs (docs/streams.md).
+add_executable(stream_consistency stream_consistency.cc)
+target_link_libraries(stream_consistency PRIVATE rangepose::solvers
+  rangepose::testing rangepose_example_flags)

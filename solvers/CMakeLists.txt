@@ -18,6 +18,8 @@ add_library(rangepose_solvers STATIC
   src/team_estimator.cc
   src/team_joint.cc
   src/team_pairwise.cc
+  src/stream.cc
+  src/stream_checks.cc
   src/team_synchronization.cc
   src/uncertainty.cc
 )

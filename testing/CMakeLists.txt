@@ -10,7 +10,9 @@
 #                                          the two-robot wheel-odometry and
 #                                          range simulator (rangepose::sim)
 #   rangepose/testing/team_simulation.h    its M-robot version (rangepose::sim)
-add_library(rangepose_testing STATIC src/team_simulation.cc
+#   rangepose/testing/stream_simulation.h  M robots' raw logs: 50 Hz odometry,
+#                                          10 Hz ranges, antennas, range bias
+add_library(rangepose_testing STATIC src/stream_simulation.cc src/team_simulation.cc
   src/two_robot_simulation.cc)
 add_library(rangepose::testing ALIAS rangepose_testing)
 target_include_directories(rangepose_testing PUBLIC

@@ -1,0 +1,28 @@
+// rangepose: validation of a StreamProblem (stream.h), before any node is
+// built. Internal to the solvers library.
+#ifndef RANGEPOSE_SOLVERS_SRC_STREAM_CHECKS_H_
+#define RANGEPOSE_SOLVERS_SRC_STREAM_CHECKS_H_
+
+#include <string>
+#include <vector>
+
+#include "rangepose/core/status.h"
+#include "rangepose/solvers/stream.h"
+
+namespace rangepose {
+namespace internal {
+
+// "robots[r] ('A')": how messages name robot r.
+std::string StreamRobotName(const StreamProblem& stream, int r);
+
+// Everything that does not depend on the interpolation: options, robots
+// (ids, odometry arrays, times, noise, antennas) and each range's own
+// fields (robots, antennas, t, range, sigma). On success `robot_a` and
+// `robot_b` hold, per range, the indices of its `from` and `to` robots.
+Status CheckStream(const StreamProblem& stream, const StreamOptions& options,
+                   std::vector<int>* robot_a, std::vector<int>* robot_b);
+
+}  // namespace internal
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_SOLVERS_SRC_STREAM_CHECKS_H_
