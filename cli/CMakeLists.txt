@@ -23,14 +23,15 @@ target_compile_definitions(rangepose_cli PRIVATE
 
 install(TARGETS rangepose_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# pyfg factor-graph files (pyfg_io) and the CLI's team mode (team_io).
+# pyfg factor-graph files (pyfg_io) and the CLI's team and stream modes
+# (team_cli, stream_io).
 find_package(ZLIB REQUIRED)
 add_library(rangepose_pyfg_io STATIC pyfg_io.cc)
 target_include_directories(rangepose_pyfg_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 target_link_libraries(rangepose_pyfg_io PUBLIC rangepose::solvers
   PRIVATE ZLIB::ZLIB)
-add_library(rangepose_cli_team STATIC team_cli.cc)
+add_library(rangepose_cli_team STATIC team_cli.cc stream_io.cc)
 target_link_libraries(rangepose_cli_team PUBLIC rangepose_pyfg_io
   rangepose_json_io nlohmann_json::nlohmann_json)
 target_link_libraries(rangepose_cli PRIVATE rangepose_cli_team)

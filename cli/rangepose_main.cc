@@ -17,6 +17,7 @@
 #include "json_io.h"
 #include "rangepose/solvers/estimator.h"
 #include "solve.h"
+#include "stream_io.h"
 #include "team_cli.h"
 
 #ifndef RANGEPOSE_VERSION
@@ -342,6 +343,9 @@ Status ParseRefineOptions(bool refine, RefineOptions* options) {
 int Run(int argc, char** argv) {
   // Team mode: a .pyfg or .pyfg.gz input (team_cli.h, docs/team.md).
   if (IsTeamInput(argc, argv)) return RunTeamCli(argc, argv);
+  // Stream mode: a JSON document whose robots have "odometry" (stream_io.h,
+  // docs/streams.md).
+  if (IsStreamInput(argc, argv)) return RunStreamCli(argc, argv);
   gflags::SetUsageMessage(kUsage);
   gflags::SetVersionString(RANGEPOSE_VERSION);
   const CommandLine cl = PreScan(argc, argv);

@@ -45,15 +45,10 @@ const char kTeamUsage[] =
     "(docs/team.md). Exit status: 0 all ok, 4 some ambiguous, 3 some\n"
     "unobservable (the others answered), 2 bad input, 1 internal.\n";
 
-struct TeamFlags {
-  std::string input, output = "-", reference;
-  bool skip_landmark_ranges = false;
-  bool vertices = false;
-  bool no_covariance = false;
-  bool help = false;
-};
+}  // namespace
 
-Status ParseFlags(int argc, char** argv, TeamFlags* f) {
+Status ParseTeamFlags(int argc, char** argv, TeamMode mode, TeamFlags* f) {
+  const bool pyfg = mode == TeamMode::kPyfg;
   // Where to write, even when another flag is bad.
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -96,10 +91,12 @@ Status ParseFlags(int argc, char** argv, TeamFlags* f) {
       s = value(&f->output);
     } else if (name == "reference") {
       s = value(&f->reference);
-    } else if (name == "skip_landmark_ranges") {
+    } else if (pyfg && name == "skip_landmark_ranges") {
       s = flag(&f->skip_landmark_ranges);
-    } else if (name == "vertices_as_initial_guess") {
+    } else if (pyfg && name == "vertices_as_initial_guess") {
       s = flag(&f->vertices);
+    } else if (!pyfg && name == "max_odometry_gap") {
+      s = value(&f->max_odometry_gap);
     } else if (name == "no_covariance") {
       s = flag(&f->no_covariance);
     } else if (name == "help" || name == "h") {
@@ -107,9 +104,11 @@ Status ParseFlags(int argc, char** argv, TeamFlags* f) {
     } else {
       s = Status::InvalidArgument(
           "unknown flag \"" + arg +
-          "\" in team mode (flags: --input, --output, --reference, "
-          "--skip_landmark_ranges, --vertices_as_initial_guess, "
-          "--no_covariance, --help)");
+          (pyfg ? "\" in team mode (flags: --input, --output, --reference, "
+                  "--skip_landmark_ranges, --vertices_as_initial_guess, "
+                  "--no_covariance, --help)"
+                : "\" in stream mode (flags: --input, --output, --reference, "
+                  "--max_odometry_gap, --no_covariance, --help)"));
     }
     if (!s.ok()) return s;
   }
@@ -117,7 +116,7 @@ Status ParseFlags(int argc, char** argv, TeamFlags* f) {
   return Status::Ok();
 }
 
-Status Write(const std::string& output, const std::string& text) {
+Status WriteOutput(const std::string& output, const std::string& text) {
   if (output == "-") {
     std::fwrite(text.data(), 1, text.size(), stdout);
     std::fflush(stdout);
@@ -133,17 +132,21 @@ Status Write(const std::string& output, const std::string& text) {
   return Status::Ok();
 }
 
-int Fail(const Status& status, const std::string& output) {
+int FailReport(const Status& status, const std::string& output,
+               const json& extra) {
   std::fprintf(stderr, "rangepose: %s\n", status.ToString().c_str());
-  const json j{{"status", status.code() == StatusCode::kInvalidArgument
-                              ? "error"
-                              : StatusCodeName(status.code())},
-               {"message", status.message()}};
-  Write(output, j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+  json j{{"status", status.code() == StatusCode::kInvalidArgument
+                        ? "error"
+                        : StatusCodeName(status.code())},
+         {"message", status.message()}};
+  for (const auto& [key, value] : extra.items()) j[key] = value;
+  WriteOutput(output, DumpReport(j));
   return ExitCode(status);
 }
 
-}  // namespace
+std::string DumpReport(const json& report) {
+  return report.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
 
 bool IsTeamInput(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
@@ -162,10 +165,21 @@ bool IsTeamInput(int argc, char** argv) {
 
 std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
                            const PyfgFile* file) {
+  (void)problem;  // the ids are also in result.robots
+  json j = TeamReport(result);
+  if (file != nullptr) {
+    json warnings = json::array();
+    for (const std::string& w : file->Warnings()) warnings.push_back(w);
+    j["warnings"] = warnings;
+  }
+  return DumpReport(j);
+}
+
+json TeamReport(const TeamResult& result) {
   json j;
   j["status"] = StatusCodeName(result.status.code());
   if (!result.status.ok()) j["message"] = result.status.message();
-  j["reference"] = problem.robots[result.reference].id;
+  j["reference"] = result.robots[result.reference].id;
   j["cost"] = Number(result.cost);
   json robots = json::array();
   for (size_t r = 0; r < result.robots.size(); ++r) {
@@ -197,8 +211,8 @@ std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
   j["robots"] = robots;
   json pairs = json::array();
   for (const TeamPairResult& p : result.pairs) {
-    json pj{{"robots", json::array({problem.robots[p.robot_a].id,
-                                    problem.robots[p.robot_b].id})},
+    json pj{{"robots", json::array({result.robots[p.robot_a].id,
+                                    result.robots[p.robot_b].id})},
             {"num_ranges", p.num_ranges},
             {"solved", p.solved},
             {"weak", p.weak},
@@ -223,27 +237,22 @@ std::string TeamReportJson(const TeamProblem& problem, const TeamResult& result,
                           {"seconds", Number(s.seconds)}});
   }
   j["stages"] = stages;
-  if (file != nullptr) {
-    json warnings = json::array();
-    for (const std::string& w : file->Warnings()) warnings.push_back(w);
-    j["warnings"] = warnings;
-  }
-  return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+  return j;
 }
 
 int RunTeamCli(int argc, char** argv) {
   TeamFlags flags;
-  Status s = ParseFlags(argc, argv, &flags);
+  Status s = ParseTeamFlags(argc, argv, TeamMode::kPyfg, &flags);
   if (flags.help) {
     std::printf("%s", kTeamUsage);
     return 0;
   }
-  if (!s.ok()) return Fail(s, flags.output);
+  if (!s.ok()) return FailReport(s, flags.output);
   PyfgReadOptions read_options;
   read_options.skip_landmark_ranges = flags.skip_landmark_ranges;
   PyfgFile file;
   s = ReadPyfgFile(flags.input, read_options, &file);
-  if (!s.ok()) return Fail(s, flags.output);
+  if (!s.ok()) return FailReport(s, flags.output);
   for (const std::string& w : file.Warnings()) {
     std::fprintf(stderr, "rangepose: warning: %s: %s\n", flags.input.c_str(),
                  w.c_str());
@@ -257,14 +266,14 @@ int RunTeamCli(int argc, char** argv) {
       }
     }
     if (options.reference < 0) {
-      return Fail(
+      return FailReport(
           Status::InvalidArgument("--reference=" + flags.reference +
                                   ": no robot of that id in " + flags.input),
           flags.output);
     }
   }
   if (file.problem.robots.size() < 2) {
-    return Fail(
+    return FailReport(
         Status::InvalidArgument(
             flags.input + ": " + std::to_string(file.problem.robots.size()) +
             " robot(s) found; team mode needs at least 2 robots with "
@@ -276,12 +285,12 @@ int RunTeamCli(int argc, char** argv) {
     options.initial_frames = FramesFromVertices(file, options.reference);
   }
   const TeamResult result = EstimateTeam(file.problem, options);
-  if (result.robots.empty()) return Fail(result.status, flags.output);
+  if (result.robots.empty()) return FailReport(result.status, flags.output);
   if (!result.status.ok()) {
     std::fprintf(stderr, "rangepose: %s\n", result.status.ToString().c_str());
   }
-  s = Write(flags.output, TeamReportJson(file.problem, result, &file));
-  if (!s.ok()) return Fail(s, "-");
+  s = WriteOutput(flags.output, TeamReportJson(file.problem, result, &file));
+  if (!s.ok()) return FailReport(s, "-");
   return ExitCode(result.status);
 }
 

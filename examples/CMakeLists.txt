@@ -21,3 +21,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/team.cmake)
 add_executable(stream_consistency stream_consistency.cc)
 target_link_libraries(stream_consistency PRIVATE rangepose::solvers
   rangepose::testing rangepose_example_flags)
+# A simulated log as a stream document (examples/data/stream_three_robots.json).
+add_executable(simulate_stream simulate_stream.cc)
+target_link_libraries(simulate_stream PRIVATE rangepose::testing
+  rangepose_cli_team rangepose_example_flags)

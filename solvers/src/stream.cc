@@ -254,6 +254,20 @@ StreamResult EstimateStream(const StreamProblem& stream,
   result.node_times = problem.node_times;
   result.team = EstimateTeam(problem.team, options.team);
   result.status = result.team.status;
+  if (result.status.code() == StatusCode::kInvalidArgument) {
+    // Name the stream's range, not the built problem's.
+    std::string message = result.status.message();
+    int team_index = -1;
+    if (std::sscanf(message.c_str(), "ranges[%d]", &team_index) == 1 &&
+        team_index >= 0 &&
+        team_index < static_cast<int>(problem.stream_range_index.size())) {
+      message = "ranges[" +
+                std::to_string(problem.stream_range_index[team_index]) +
+                message.substr(message.find(']'));
+    }
+    result.status = Status::InvalidArgument(message);
+    result.team.status = result.status;
+  }
   if (result.team.robots.empty()) return result;
   for (const int r : problem.robots_without_ranges) {
     TeamRobotResult& robot = result.team.robots[r];

@@ -38,3 +38,12 @@ rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/team_cli_test.cc
 target_compile_definitions(team_cli_test PRIVATE
   RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>")
 add_dependencies(team_cli_test rangepose_cli)
+
+# The stream mode's reader and writer and the executable on stream
+# documents (stream_cli_test).
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/stream_cli_test.cc
+  rangepose_cli_team nlohmann_json::nlohmann_json)
+target_compile_definitions(stream_cli_test PRIVATE
+  RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>"
+  RANGEPOSE_EXAMPLES_DIR="${_examples_dir}")
+add_dependencies(stream_cli_test rangepose_cli)

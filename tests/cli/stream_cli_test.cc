@@ -1,0 +1,268 @@
+// The stream mode: the JSON reader and writer (stream_io.h) and the
+// rangepose executable on stream documents (exit codes, the team output,
+// dropped ranges, bad documents named by their path).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "rangepose/core/angle.h"
+#include "rangepose/testing/stream_simulation.h"
+#include "stream_io.h"
+
+namespace rangepose {
+namespace cli {
+namespace {
+
+using nlohmann::json;
+
+std::string Dir() {
+  const char* tmp = std::getenv("TMPDIR");
+  return std::string(tmp != nullptr ? tmp : "/tmp") + "/rangepose_stream_cli_" +
+         std::to_string(::getpid());
+}
+
+struct CliRun {
+  int exit_code = -1;
+  std::string output;
+};
+
+CliRun RunCli(const std::string& flags) {
+  const std::string out = Dir() + "/out.json";
+  const std::string cmd = std::string(RANGEPOSE_CLI_PATH) + " " + flags +
+                          " --output=" + out + " 2>/dev/null";
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(out);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.output = ss.str();
+  std::remove(out.c_str());
+  return r;
+}
+
+class StreamCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_EQ(std::system(("mkdir -p " + Dir()).c_str()), 0);
+  }
+  void TearDown() override {
+    ASSERT_EQ(std::system(("rm -rf " + Dir()).c_str()), 0);
+  }
+  std::string WriteFile(const std::string& name, const std::string& text) {
+    const std::string path = Dir() + "/" + name;
+    std::ofstream(path) << text;
+    return path;
+  }
+};
+
+std::string SmallDocument() {
+  return R"({"robots": [
+    {"id": "A", "odometry": {"t": [0, 1, 2], "x": [0, 0.5, 1.0],
+                             "y": [0, 0, 0.1], "theta": [0, 0.1, 0.2]},
+     "odometry_noise": {"along_per_m": 0.02},
+     "antennas": {"tag0": [0.2, 0.0], "tag1": [-0.2, 0.0]}},
+    {"id": "B", "odometry": {"t": [0, 1, 2], "x": [0, 0, 0],
+                             "y": [0, 0.5, 1.0], "theta": [0, 0, 0]}}],
+   "ranges": [{"t": 0.5, "from": "A", "to": "B", "range": 2.0, "sigma": 0.1},
+              {"t": 2.5, "from": "B", "to": "A", "range": 2.0, "sigma": 0.1}],
+   "estimate_range_bias": false, "max_odometry_gap": 1.5, "reference": "B"})";
+}
+
+TEST(StreamIoTest, ReadsTheSchemaAndItsOptionalFields) {
+  StreamProblem p;
+  StreamDocumentOptions o;
+  const Status s = ParseStreamJson(SmallDocument(), &p, &o);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(p.robots.size(), 2u);
+  EXPECT_EQ(p.robots[0].odometry.y[2], 0.1);
+  EXPECT_EQ(p.robots[0].noise.along_per_m, 0.02);
+  EXPECT_EQ(p.robots[0].noise.cross_per_m, OdometryNoiseModel().cross_per_m);
+  EXPECT_EQ(p.robots[0].antennas.at("tag1"), Eigen::Vector2d(-0.2, 0.0));
+  EXPECT_TRUE(p.robots[1].antennas.empty());
+  ASSERT_EQ(p.ranges.size(), 2u);
+  EXPECT_EQ(p.ranges[0].from_antenna, "");
+  EXPECT_EQ(p.ranges[0].to_antenna, "");
+  EXPECT_EQ(p.ranges[1].from, "B");
+  EXPECT_EQ(o.stream.max_odometry_gap, 1.5);
+  EXPECT_EQ(o.reference, "B");
+  EXPECT_TRUE(IsStreamDocument(SmallDocument()));
+  // Other JSON inputs are not streams: the two-robot input, a team whose
+  // robots have poses.
+  EXPECT_FALSE(IsStreamDocument(R"({"measurements": []})"));
+  EXPECT_FALSE(IsStreamDocument(R"({"robots": [{"id": "A", "poses": []}]})"));
+  EXPECT_FALSE(IsStreamDocument("not json"));
+}
+
+TEST(StreamIoTest, WriterRoundTrip) {
+  sim::StreamSimulationOptions options;
+  options.duration = 3.0;
+  options.antennas = {{{"t0", Eigen::Vector2d(0.1, 0.2)}}};
+  std::mt19937_64 rng(5);
+  sim::StreamSimulation sim;
+  ASSERT_TRUE(sim::SimulateStream(options, &rng, &sim).ok());
+  StreamDocumentOptions written;
+  written.stream.max_odometry_gap = 0.5;
+  written.reference = "B";
+  StreamProblem p;
+  StreamDocumentOptions o;
+  ASSERT_TRUE(
+      ParseStreamJson(StreamDocumentJson(sim.problem, &written), &p, &o).ok());
+  EXPECT_EQ(o.stream.max_odometry_gap, 0.5);
+  EXPECT_EQ(o.reference, "B");
+  ASSERT_EQ(p.robots.size(), sim.problem.robots.size());
+  for (size_t r = 0; r < p.robots.size(); ++r) {
+    const OdometryStream& a = p.robots[r].odometry;
+    const OdometryStream& b = sim.problem.robots[r].odometry;
+    ASSERT_EQ(a.t.size(), b.t.size());
+    for (size_t k = 0; k < a.t.size(); ++k) {
+      EXPECT_NEAR(a.t[k], b.t[k], 1e-9);
+      EXPECT_NEAR(a.theta[k], b.theta[k], 1e-9);
+    }
+    EXPECT_EQ(p.robots[r].antennas.size(),
+              sim.problem.robots[r].antennas.size());
+  }
+  ASSERT_EQ(p.ranges.size(), sim.problem.ranges.size());
+  EXPECT_EQ(p.ranges[3].from_antenna, "t0");
+  EXPECT_NEAR(p.ranges[3].range, sim.problem.ranges[3].range, 1e-9);
+}
+
+TEST(StreamIoTest, BadDocumentsNameThePath) {
+  struct Case {
+    std::string from, to, message;
+  };
+  const std::vector<Case> cases = {
+      {"\"t\": [0, 1, 2], \"x\"", "\"t\": [0, 1, \"2\"], \"x\"",
+       "robots[0].odometry.t[2]: expected a number, got string"},
+      {"\"y\": [0, 0.5, 1.0]", "\"y\": 7",
+       "robots[1].odometry.y: expected an array of numbers, got number"},
+      {"\"along_per_m\"", "\"along_per_mm\"",
+       "robots[0].odometry_noise.along_per_mm: unknown field"},
+      {"\"tag0\": [0.2, 0.0]", "\"tag0\": [0.2]",
+       "robots[0].antennas.tag0: expected [x, y]"},
+      {"\"from\": \"B\"", "\"from\": 2", "ranges[1].from: expected a string"},
+      {"\"range\": 2.0, \"sigma\": 0.1}]", "\"sigma\": 0.1}]",
+       "ranges[1].range: missing"},
+      {"\"id\": \"B\", ", "", "robots[1].id: missing"},
+      {"\"estimate_range_bias\": false", "\"estimate_range_bias\": 0",
+       "estimate_range_bias: expected true or false"},
+      {"\"reference\": \"B\"", "\"referense\": \"B\"",
+       "referense: unknown field"},
+      {"\"max_odometry_gap\": 1.5", "\"max_odometry_gap\": \"1\"",
+       "max_odometry_gap: expected a number"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.message);
+    std::string text = SmallDocument();
+    const size_t at = text.find(c.from);
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, c.from.size(), c.to);
+    StreamProblem p;
+    StreamDocumentOptions o;
+    const Status s = ParseStreamJson(text, &p, &o);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(s.message().find(c.message), std::string::npos) << s.message();
+  }
+}
+
+// The bundled example: every robot ok, the truth (the simulator with the
+// seed and options the file was written with) inside 3 sigma.
+TEST_F(StreamCliTest, BundledExample) {
+  const CliRun run = RunCli(std::string("--input=") + RANGEPOSE_EXAMPLES_DIR +
+                            "/stream_three_robots.json");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const json out = json::parse(run.output);
+  EXPECT_EQ(out["status"], "ok");
+  EXPECT_EQ(out["reference"], "A");
+  EXPECT_EQ(out["dropped_ranges"].size(), 0u);
+  EXPECT_FALSE(out.contains("range_bias"));
+  sim::StreamSimulationOptions options;  // as examples/simulate_stream
+  options.num_robots = 3;
+  options.duration = 8.0;
+  std::mt19937_64 rng(16);
+  sim::StreamSimulation sim;
+  ASSERT_TRUE(sim::SimulateStream(options, &rng, &sim).ok());
+  ASSERT_EQ(out["robots"].size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    const json& robot = out["robots"][k];
+    const Pose2 truth = sim.TrueFrame(0, k + 1);
+    EXPECT_EQ(robot["id"], sim.problem.robots[k + 1].id);
+    EXPECT_EQ(robot["status"], "ok");
+    Eigen::Matrix3d c;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) c(i, j) = robot["covariance"][i][j];
+    }
+    const Eigen::Vector3d e(
+        robot["pose"]["x"].get<double>() - truth.x,
+        robot["pose"]["y"].get<double>() - truth.y,
+        WrapAngle(robot["pose"]["theta"].get<double>() - truth.theta));
+    EXPECT_LT(e.dot(c.ldlt().solve(e)), 14.16);  // chi2_3, 99.7%
+  }
+}
+
+TEST_F(StreamCliTest, ReferenceDroppedRangesAndExitCodes) {
+  // --reference and the document's "reference".
+  std::string path = WriteFile("small.json", SmallDocument());
+  CliRun run = RunCli("--input=" + path);
+  ASSERT_FALSE(run.output.empty());
+  json out = json::parse(run.output);
+  EXPECT_EQ(out["reference"], "B");
+  // Range 1 at t = 2.5 is outside both spans: dropped and listed.
+  ASSERT_EQ(out["dropped_ranges"].size(), 1u);
+  EXPECT_EQ(out["dropped_ranges"][0]["index"], 1);
+  EXPECT_NE(out["dropped_ranges"][0]["reason"].get<std::string>().find(
+                "outside robot"),
+            std::string::npos);
+  // One range cannot determine a frame.
+  EXPECT_EQ(run.exit_code, 3) << run.output;
+  run = RunCli("--input=" + path + " --reference=A");
+  EXPECT_EQ(json::parse(run.output)["reference"], "A");
+  run = RunCli("--input=" + path + " --reference=Z");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("--reference=Z: no robot"), std::string::npos);
+  // A gap: --max_odometry_gap overrides the document's 1.5 s.
+  run = RunCli("--input=" + path + " --max_odometry_gap=0.5");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("ranges[0] at t = 0.5 falls in a 1 s gap"),
+            std::string::npos)
+      << run.output;
+  // Every range dropped: bad input, listed.
+  std::string text = SmallDocument();
+  text.replace(text.find("\"t\": 0.5"), 8, "\"t\": 9.5");
+  run = RunCli("--input=" + WriteFile("dropped.json", text));
+  EXPECT_EQ(run.exit_code, 2);
+  out = json::parse(run.output);
+  EXPECT_EQ(out["status"], "error");
+  EXPECT_EQ(out["dropped_ranges"].size(), 2u);
+  // A bad document: exit 2 with the path.
+  text = SmallDocument();
+  text.replace(text.find("\"t\": [0, 1, 2]"), 14, "\"t\": [0, 1, null]");
+  run = RunCli("--input=" + WriteFile("bad.json", text));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("robots[0].odometry.t[2]: expected a number, got "
+                            "null"),
+            std::string::npos)
+      << run.output;
+  // A syntax error in a stream document is reported by the stream reader.
+  text = SmallDocument();
+  text.replace(text.find("\"reference\""), 1, "");
+  run = RunCli("--input=" + WriteFile("syntax.json", text));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("not valid JSON"), std::string::npos) << run.output;
+  // A flag of the pyfg mode is not a stream flag.
+  run = RunCli("--input=" + path + " --skip_landmark_ranges");
+  EXPECT_EQ(run.exit_code, 2);
+}
+
+}  // namespace
+}  // namespace cli
+}  // namespace rangepose
