@@ -139,9 +139,9 @@ Status BuildTeamProblem(const StreamProblem& stream,
     for (const int r : {robot_a[i], robot_b[i]}) {
       const std::vector<double>& t = stream.robots[r].odometry.t;
       if (range.t < t.front() || range.t > t.back()) {
-        reason = "t = " + Num(range.t) + " is outside robot '" +
-                 stream.robots[r].id + "''s odometry span [" + Num(t.front()) +
-                 ", " + Num(t.back()) + "]";
+        reason = "t = " + Num(range.t) + " is outside the odometry span [" +
+                 Num(t.front()) + ", " + Num(t.back()) + "] of robot '" +
+                 stream.robots[r].id + "'";
         break;
       }
     }

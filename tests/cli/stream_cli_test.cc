@@ -220,7 +220,7 @@ TEST_F(StreamCliTest, ReferenceDroppedRangesAndExitCodes) {
   ASSERT_EQ(out["dropped_ranges"].size(), 1u);
   EXPECT_EQ(out["dropped_ranges"][0]["index"], 1);
   EXPECT_NE(out["dropped_ranges"][0]["reason"].get<std::string>().find(
-                "outside robot"),
+                "outside the odometry span"),
             std::string::npos);
   // One range cannot determine a frame.
   EXPECT_EQ(run.exit_code, 3) << run.output;

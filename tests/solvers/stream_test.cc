@@ -348,7 +348,7 @@ TEST(BuildTeamProblemTest, RangesOutsideASpanAreDroppedAndListed) {
   ASSERT_EQ(out.dropped_ranges.size(), 2u);
   EXPECT_EQ(out.dropped_ranges[0].index, 0);
   EXPECT_NE(out.dropped_ranges[0].reason.find(
-                "t = -0.5 is outside robot 'A''s odometry span [0, 1]"),
+                "t = -0.5 is outside the odometry span [0, 1] of robot 'A'"),
             std::string::npos)
       << out.dropped_ranges[0].reason;
   EXPECT_EQ(out.dropped_ranges[1].index, 8);
