@@ -14,16 +14,25 @@ target_compile_features(rangepose_example_flags PUBLIC cxx_std_17)
 
 # rangepose_mrclam: the UTIAS MRCLAM dataset reader (plain or gzip files).
 find_package(ZLIB REQUIRED)
+# rangepose_stream_window: a two-robot window through the stream API
+# (stream_window.h), shared by the MRCLAM and UPF_RPE readers.
+add_library(rangepose_stream_window STATIC stream_window.cc)
+target_include_directories(rangepose_stream_window PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rangepose_stream_window PUBLIC rangepose::solvers)
+target_compile_features(rangepose_stream_window PUBLIC cxx_std_17)
+
 add_library(rangepose_mrclam STATIC mrclam.cc)
 target_include_directories(rangepose_mrclam PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rangepose_mrclam PUBLIC rangepose::solvers
-  PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+  PRIVATE rangepose_stream_window ZLIB::ZLIB nlohmann_json::nlohmann_json)
 target_compile_features(rangepose_mrclam PUBLIC cxx_std_17)
 
 # rangepose_upf_rpe: the reader of the UPF_RPE 10 Hz UWB + VIO CSVs.
 add_library(rangepose_upf_rpe STATIC upf_rpe.cc)
 target_include_directories(rangepose_upf_rpe PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(rangepose_upf_rpe PUBLIC rangepose::solvers)
+target_link_libraries(rangepose_upf_rpe PUBLIC rangepose::solvers
+  PRIVATE rangepose_stream_window)
 target_compile_features(rangepose_upf_rpe PUBLIC cxx_std_17)
 
 # rangepose_truth_comparison: an estimate against the known truth, and the

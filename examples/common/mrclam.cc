@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "rangepose/globalinit/odometry.h"
+#include "stream_window.h"
 
 namespace rangepose {
 namespace mrclam {
@@ -403,6 +404,57 @@ Status IntegrateOdometry(const std::vector<OdometrySample>& odometry, double t0,
   return Status::Ok();
 }
 
+Status VelocityPoses(const std::vector<OdometrySample>& odometry, double lag,
+                     double from, double to, OdometryStream* poses) {
+  *poses = OdometryStream();
+  if (odometry.empty()) return Status::InvalidArgument("no odometry samples");
+  if (!std::isfinite(lag) || !(from <= to)) {
+    return Status::InvalidArgument("VelocityPoses: lag finite, from <= to");
+  }
+  auto push = [poses](double t, const Pose2& p) {
+    if (!poses->t.empty() && !(t > poses->t.back())) {
+      // A later sample at the same time: same pose (zero duration).
+      return;
+    }
+    poses->t.push_back(t);
+    poses->x.push_back(p.x);
+    poses->y.push_back(p.y);
+    poses->theta.push_back(p.theta);
+  };
+  // Sample i holds on [time_i + lag, time_{i+1} + lag); zero speed before
+  // the first and after the last.
+  const size_t n = odometry.size();
+  size_t first = 0;
+  while (first + 1 < n && odometry[first + 1].time + lag <= from) ++first;
+  Pose2 pose;
+  double t = std::min(from, odometry[first].time + lag);
+  push(t, pose);
+  for (size_t i = first; i < n; ++i) {
+    const double start = odometry[i].time + lag;
+    if (start > t) {  // before the first sample: standing still
+      t = start;
+      push(t, pose);
+    }
+    if (t >= to && t > from) break;
+    if (i + 1 == n) break;  // the last sample: standing still from here
+    const double end = odometry[i + 1].time + lag;
+    if (end <= t) continue;
+    const double dt = end - t;
+    const double v = odometry[i].v, w = odometry[i].w;
+    const double a = w * dt;
+    const Pose2 arc =
+        std::abs(a) > 1e-12
+            ? Pose2{v / w * std::sin(a), v / w * (1.0 - std::cos(a)), a}
+            : Pose2{v * dt, 0.0, a};
+    pose = pose.Compose(arc);
+    pose.theta = WrapAngle(pose.theta);
+    t = end;
+    push(t, pose);
+  }
+  if (poses->t.back() < to) push(to, pose);
+  return Status::Ok();
+}
+
 Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
                    Window* window) {
   *window = Window();
@@ -492,28 +544,47 @@ Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
         ok_b ? Between(window->ground_truth_b_t0, pb) : nan_pose);
   }
 
-  // Odometry from the identity at t0.
-  OdometryData& odo = window->problem.odometry.emplace();
-  s = IntegrateOdometry(a.odometry, window->t0, window->times, options.odometry,
-                        &odo.chains[0].poses,
-                        &odo.chains[0].increment_covariances);
-  if (s.ok()) {
-    s = IntegrateOdometry(b.odometry, window->t0, window->times,
-                          options.odometry, &odo.chains[1].poses,
-                          &odo.chains[1].increment_covariances);
-  }
-  if (!s.ok()) {
-    window->problem.odometry.reset();
-    return s;
+  // Odometry through the stream API (rangepose/solvers/stream.h): the
+  // (v, w) samples as poses, the ranges from observer to target; the
+  // library interpolates the poses at the range times, propagates the
+  // increment covariances and anchors both frames at the first range.
+  StreamProblem stream;
+  stream.robots.resize(2);
+  for (int r = 0; r < 2; ++r) {
+    StreamRobot& robot = stream.robots[r];
+    robot.id = std::to_string(r == 0 ? options.robot_a : options.robot_b);
+    s = VelocityPoses((r == 0 ? a : b).odometry, options.odometry.lag,
+                      window->t0, window->times.back(), &robot.odometry);
+    if (!s.ok()) return s;
+    robot.noise.along_per_m = options.odometry.along_variance_per_m;
+    robot.noise.cross_per_m = options.odometry.cross_variance_per_m;
+    robot.noise.heading_per_rad = options.odometry.heading_variance_per_rad;
+    robot.noise.heading_per_m = options.odometry.heading_variance_per_m;
   }
   for (size_t k = 0; k < window->times.size(); ++k) {
-    RangeMeasurement m;
-    m.u = odo.chains[0].poses[k].translation();
-    m.v = odo.chains[1].poses[k].translation();
-    m.range = window->raw_ranges[k] - options.range_bias;
-    m.sigma = options.range_sigma;
-    window->problem.measurements.push_back(m);
+    StreamRange range;
+    range.t = window->times[k];
+    const bool from_a = window->observers[k] == options.robot_a;
+    range.from = stream.robots[from_a ? 0 : 1].id;
+    range.to = stream.robots[from_a ? 1 : 0].id;
+    range.range = window->raw_ranges[k] - options.range_bias;
+    range.sigma = options.range_sigma;
+    stream.ranges.push_back(range);
   }
+  StreamOptions stream_options;
+  stream_options.max_odometry_gap = options.max_odometry_gap;
+  stream_options.increment_variance_floor = options.odometry.floor_variance;
+  examples::StreamWindow built;
+  s = examples::BuildStreamWindow(stream, stream_options, &built);
+  if (!s.ok()) return s;
+  if (!built.dropped_ranges.empty()) {
+    // The odometry spans cover [t0, last range] by construction.
+    return Status::Internal("mrclam window: " +
+                            built.dropped_ranges.front().reason);
+  }
+  // A measurement of A on B: u is A's position (frame {1}), v B's; the
+  // stream's robot 0 is A whichever robot observed.
+  window->problem = std::move(built.problem);
   return Status::Ok();
 }
 

@@ -40,6 +40,7 @@
 #include "rangepose/core/status.h"
 #include "rangepose/core/types.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/solvers/stream.h"
 
 namespace rangepose {
 namespace mrclam {
@@ -157,6 +158,11 @@ struct WindowOptions {
   double min_range = 0.05;
   double max_range = 1e3;
   double max_ground_truth_gap = 0.5;  // s, see GroundTruthAt
+  // A range in a gap between odometry samples longer than this (s) makes
+  // the window bad input (StreamOptions::max_odometry_gap). Default 1.5:
+  // the MRCLAM odometry files have gaps of about 1 s (dataset 6, robot 3:
+  // 1.005 s), over which the robot's last (v, w) is held.
+  double max_odometry_gap = 1.5;
   OdometryNoiseModel odometry;
 };
 
@@ -178,8 +184,23 @@ struct Window {
   EstimationProblem problem;                   // with odometry
 };
 
+// The odometry of the window goes through the stream API
+// (rangepose/solvers/stream.h, examples/common/stream_window.h): the (v, w)
+// samples become poses (VelocityPoses), the ranges A -> B or B -> A at their
+// times, and BuildTeamProblem interpolates the poses at the range times and
+// propagates the increment covariances with the noise model (the chord's
+// frame, stream.h) plus floor_variance.
 Status BuildWindow(const Dataset& dataset, const WindowOptions& options,
                    Window* window);
+
+// The (v, w) samples as odometry poses (stream.h): the pose, from the
+// identity at `from`, at every time a sample takes effect (time + lag)
+// within [from, to], plus `from` and `to` themselves; between them the
+// robot moves on the constant-twist arc of the holding sample (zero-order
+// hold as IntegrateOdometry: zero speed before the first sample and after
+// the last). Samples at the same time: the later one holds.
+Status VelocityPoses(const std::vector<OdometrySample>& odometry, double lag,
+                     double from, double to, OdometryStream* poses);
 
 // --- scenarios/ (DATA_DIR/scenarios, see examples/mrclam.cc). ---
 struct ScenarioInfo {

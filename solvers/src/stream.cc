@@ -41,11 +41,7 @@ Eigen::Vector3d Log(const Pose2& p) {
   return xi;
 }
 
-std::string Num(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.9g", x);
-  return buffer;
-}
+std::string Num(double x) { return internal::StreamNumber(x); }
 
 // Where time t falls in an odometry stream whose span contains it: the
 // sample interval [t[i], t[i + 1]] (i + 1 == i when t is the last sample)

@@ -8,13 +8,7 @@ namespace rangepose {
 namespace internal {
 namespace {
 
-std::string Num(double x) {
-  if (!std::isfinite(x))
-    return std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.9g", x);
-  return buffer;
-}
+std::string Num(double x) { return StreamNumber(x); }
 
 std::string Index(const std::string& field, size_t i) {
   return field + "[" + std::to_string(i) + "]";
@@ -96,6 +90,22 @@ Status CheckAntenna(const StreamProblem& stream, int r,
 }
 
 }  // namespace
+
+std::string StreamNumber(double x) {
+  if (!std::isfinite(x)) {
+    return std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
+  }
+  char buffer[64];
+  if (std::abs(x) >= 1e5 && std::abs(x) < 1e15) {
+    std::snprintf(buffer, sizeof(buffer), "%.6f", x);
+    std::string s = buffer;
+    while (s.back() == '0') s.pop_back();
+    if (s.back() == '.') s.pop_back();
+    return s;
+  }
+  std::snprintf(buffer, sizeof(buffer), "%.9g", x);
+  return buffer;
+}
 
 std::string StreamRobotName(const StreamProblem& stream, int r) {
   return "robots[" + std::to_string(r) + "] ('" + stream.robots[r].id + "')";

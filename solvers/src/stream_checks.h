@@ -12,6 +12,10 @@
 namespace rangepose {
 namespace internal {
 
+// A number for a message: up to 9 significant digits, but microseconds of
+// large values such as UNIX times (1248444590.123456); "nan", "inf".
+std::string StreamNumber(double x);
+
 // "robots[r] ('A')": how messages name robot r.
 std::string StreamRobotName(const StreamProblem& stream, int r);
 

@@ -318,6 +318,62 @@ TEST(MrclamDataTest, ReproducesScenarioGroundTruthRanges) {
   EXPECT_EQ(checked, 5);
 }
 
+// The window now goes through the stream API (VelocityPoses ->
+// BuildTeamProblem); the old dead reckoning, IntegrateOdometry, stays as
+// the independent reference: the same poses, and increment covariances
+// that differ only by the along/cross axes (chord vs body frame, a fraction
+// of a degree at 100 Hz).
+TEST(MrclamStreamWindowTest, MatchesIntegrateOdometry) {
+  Dataset d;
+  d.barcode_to_subject = {{11, 1}, {12, 2}};
+  for (int robot = 1; robot <= 2; ++robot) {
+    RobotData& r = d.robots[robot];
+    for (int k = 0; k <= 2000; ++k) {  // 20 s at 100 Hz, one repeated time
+      const double t = 1000.0 + 0.01 * k - (k == 700 ? 0.01 : 0.0);
+      r.odometry.push_back({t, 0.3 + 0.1 * std::sin(0.3 * t + robot),
+                            0.5 * std::cos(0.2 * t * robot)});
+      r.ground_truth.push_back({t, Pose2{0.01 * k, robot * 1.0, 0.0}});
+    }
+    for (int k = 0; k < 60; ++k) {
+      r.observations.push_back(
+          {1002.0 + 0.25 * k + 0.003 * robot, robot == 1 ? 12 : 11, 2.0, 0.0});
+    }
+  }
+  WindowOptions options;
+  options.robot_a = 1;
+  options.robot_b = 2;
+  options.start = 1001.0;
+  options.duration = 15.0;
+  Window w;
+  const Status s = BuildWindow(d, options, &w);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ASSERT_EQ(w.problem.measurements.size(), w.times.size());
+  ASSERT_GT(w.times.size(), 100u);
+  for (int r = 0; r < 2; ++r) {
+    std::vector<Pose2> poses;
+    std::vector<Eigen::Matrix3d> covariances;
+    ASSERT_TRUE(IntegrateOdometry(d.robots[r + 1].odometry, w.t0, w.times,
+                                  options.odometry, &poses, &covariances)
+                    .ok());
+    const OdometryChain& chain = w.problem.odometry->chains[r];
+    ASSERT_EQ(chain.poses.size(), poses.size());
+    for (size_t k = 0; k < poses.size(); ++k) {
+      EXPECT_NEAR(chain.poses[k].x, poses[k].x, 1e-9) << k;
+      EXPECT_NEAR(chain.poses[k].y, poses[k].y, 1e-9) << k;
+      EXPECT_NEAR(chain.poses[k].theta, poses[k].theta, 1e-9) << k;
+      if (k == 0) continue;
+      const Eigen::Matrix3d& a = chain.increment_covariances[k - 1];
+      const Eigen::Matrix3d& b = covariances[k - 1];
+      for (int i = 0; i < 3; ++i) {
+        EXPECT_NEAR(a(i, i) / b(i, i), 1.0, 0.02) << k << " " << i;
+      }
+    }
+    const Eigen::Vector2d u =
+        r == 0 ? w.problem.measurements[5].u : w.problem.measurements[5].v;
+    EXPECT_NEAR((u - chain.poses[5].translation()).norm(), 0.0, 0.0);
+  }
+}
+
 }  // namespace
 }  // namespace mrclam
 }  // namespace rangepose
