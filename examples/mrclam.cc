@@ -47,6 +47,8 @@
 #include "example_flags.h"
 #include "rangepose/globalinit/odometry.h"
 #include "rangepose/solvers/estimator.h"
+#include "rangepose/solvers/stream.h"
+#include "stream_window.h"
 #include "truth_comparison.h"
 
 #ifndef RANGEPOSE_DEFAULT_DATA_DIR
@@ -166,22 +168,6 @@ struct IncrementNoise {
   double along = 0.1, cross = 0.01, heading_per_rad = 0.002,
          heading_per_m = 0.0005, floor = 1e-8;
 };
-
-Eigen::Matrix3d IncrementCovariance(const rangepose::Pose2& increment,
-                                    const IncrementNoise& n) {
-  const double d = increment.translation().norm();
-  const double a = std::abs(rangepose::WrapAngle(increment.theta));
-  // Along/cross-track axes of the increment's chord, in the earlier frame.
-  const double phi = d > 1e-9 ? std::atan2(increment.y, increment.x) : 0.0;
-  const Eigen::Matrix2d r = rangepose::RotationMatrix(phi);
-  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-  c.topLeftCorner<2, 2>() =
-      r * Eigen::Vector2d(n.along * d, n.cross * d).asDiagonal() *
-      r.transpose();
-  c(2, 2) = n.heading_per_rad * a + n.heading_per_m * d;
-  c.diagonal().array() += n.floor;
-  return c;
-}
 
 // The result of one estimate against the truth.
 struct CaseResult : rangepose::examples::TruthComparison {
@@ -423,7 +409,8 @@ rangepose::Pose2 ReanchorTruth(const rangepose::Pose2& truth,
 }
 
 // Ranges and fixed positions from the scenario file (ground-truth variant),
-// or its real-odometry poses with IncrementNoise (UPF).
+// or its real-odometry poses with IncrementNoise through the stream API
+// (UPF).
 rangepose::EstimationProblem ScenarioProblem(
     const std::vector<rangepose::mrclam::ScenarioRow>& rows, bool truth,
     rangepose::Pose2* anchored_truth, const rangepose::Pose2& scenario_truth) {
@@ -448,16 +435,44 @@ rangepose::EstimationProblem ScenarioProblem(
     p.measurements.push_back(m);
   }
   if (!truth) {
-    p.odometry.emplace();
-    p.odometry->chains[0].poses = anchored.a;
-    p.odometry->chains[1].poses = anchored.b;
-    const IncrementNoise noise;
-    for (size_t k = 1; k < rows.size(); ++k) {
-      p.odometry->chains[0].increment_covariances.push_back(IncrementCovariance(
-          rangepose::Between(anchored.a[k - 1], anchored.a[k]), noise));
-      p.odometry->chains[1].increment_covariances.push_back(IncrementCovariance(
-          rangepose::Between(anchored.b[k - 1], anchored.b[k]), noise));
+    // The real odometry through the stream API (rangepose/solvers/stream.h):
+    // the rows' VIO poses as samples, a range at every row.
+    rangepose::StreamProblem stream;
+    stream.robots.resize(2);
+    const IncrementNoise n;
+    for (int r = 0; r < 2; ++r) {
+      rangepose::StreamRobot& robot = stream.robots[r];
+      robot.id = r == 0 ? "A" : "B";
+      for (size_t k = 0; k < rows.size(); ++k) {
+        const rangepose::Pose2& q =
+            r == 0 ? rows[k].a_odometry : rows[k].b_odometry;
+        robot.odometry.t.push_back(rows[k].t_abs);
+        robot.odometry.x.push_back(q.x);
+        robot.odometry.y.push_back(q.y);
+        robot.odometry.theta.push_back(q.theta);
+      }
+      robot.noise.along_per_m = n.along;
+      robot.noise.cross_per_m = n.cross;
+      robot.noise.heading_per_rad = n.heading_per_rad;
+      robot.noise.heading_per_m = n.heading_per_m;
     }
+    for (size_t k = 0; k < rows.size(); ++k) {
+      stream.ranges.push_back({rows[k].t_abs, "A", "B", "", "",
+                               rows[k].range - FLAGS_range_bias,
+                               FLAGS_range_sigma});
+    }
+    rangepose::StreamOptions options;
+    options.increment_variance_floor = n.floor;
+    rangepose::examples::StreamWindow window;
+    const rangepose::Status s =
+        rangepose::examples::BuildStreamWindow(stream, options, &window);
+    if (!s.ok() || window.problem.measurements.size() != rows.size()) {
+      std::fprintf(stderr, "mrclam: scenario odometry: %s\n",
+                   s.ok() ? "a range was dropped" : s.ToString().c_str());
+      p.measurements.clear();  // Estimate refuses it: an error row
+      return p;
+    }
+    p = std::move(window.problem);
   }
   return p;
 }

@@ -6,7 +6,7 @@
 if(TARGET rangepose_mrclam)
   add_executable(mrclam ${CMAKE_CURRENT_LIST_DIR}/mrclam.cc)
   target_link_libraries(mrclam PRIVATE rangepose_mrclam rangepose_example_flags
-    rangepose_truth_comparison
+    rangepose_truth_comparison rangepose_stream_window
     gflags)
   # Default DATA_DIR, the default location of a local copy of the dataset:
   # ../shared/data/real beside the repository (overridden by --data_dir or the

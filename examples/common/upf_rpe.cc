@@ -7,6 +7,8 @@
 #include <map>
 #include <utility>
 
+#include "stream_window.h"
+
 namespace rangepose {
 namespace upf_rpe {
 namespace {
@@ -269,11 +271,8 @@ Status BuildWindow(const Recording& recording, const WindowOptions& options,
   window->vicon_b_t0 = r0.robots[b].vicon;
   window->truth = window->vicon_a_t0.Inverse().Compose(window->vicon_b_t0);
   window->truth.theta = WrapAngle(window->truth.theta);
-  const Pose2 vio_a0 = r0.robots[a].vio.Inverse();
-  const Pose2 vio_b0 = r0.robots[b].vio.Inverse();
   const Pose2 vicon_a0 = window->vicon_a_t0.Inverse();
   const Pose2 vicon_b0 = window->vicon_b_t0.Inverse();
-  OdometryData& odo = window->problem.odometry.emplace();
   for (int i : window->rows) {
     const Row& row = rows[i];
     window->times.push_back(row.time);
@@ -283,27 +282,47 @@ Status BuildWindow(const Recording& recording, const WindowOptions& options,
             .norm());
     window->robot_a_true_poses.push_back(vicon_a0.Compose(row.robots[a].vicon));
     window->robot_b_true_poses.push_back(vicon_b0.Compose(row.robots[b].vicon));
-    Pose2 pa = vio_a0.Compose(row.robots[a].vio);
-    Pose2 pb = vio_b0.Compose(row.robots[b].vio);
-    pa.theta = WrapAngle(pa.theta);
-    pb.theta = WrapAngle(pb.theta);
-    odo.chains[0].poses.push_back(pa);
-    odo.chains[1].poses.push_back(pb);
-    RangeMeasurement m;
-    m.u = pa.translation();
-    m.v = pb.translation();
-    m.range = row.range - options.range_bias;
-    m.sigma = options.range_sigma;
-    window->problem.measurements.push_back(m);
   }
-  for (size_t k = 1; k < odo.chains[0].poses.size(); ++k) {
-    odo.chains[0].increment_covariances.push_back(IncrementCovariance(
-        odo.chains[0].poses[k - 1].Inverse().Compose(odo.chains[0].poses[k]),
-        options.vio));
-    odo.chains[1].increment_covariances.push_back(IncrementCovariance(
-        odo.chains[1].poses[k - 1].Inverse().Compose(odo.chains[1].poses[k]),
-        options.vio));
+  // Odometry through the stream API (rangepose/solvers/stream.h): every
+  // 10 Hz VIO pose of the window, the ranges at the measurement rows; the
+  // library propagates the increment covariances through all the 10 Hz
+  // samples between two measurements and puts both odometry frames at the
+  // VIO body frames of the first measurement.
+  StreamProblem stream;
+  stream.robots.resize(2);
+  for (int side = 0; side < 2; ++side) {
+    const int r = side == 0 ? a : b;
+    StreamRobot& robot = stream.robots[side];
+    robot.id = RobotName(r);
+    for (int i = window->rows.front(); i <= window->rows.back(); ++i) {
+      robot.odometry.t.push_back(rows[i].time);
+      robot.odometry.x.push_back(rows[i].robots[r].vio.x);
+      robot.odometry.y.push_back(rows[i].robots[r].vio.y);
+      robot.odometry.theta.push_back(rows[i].robots[r].vio.theta);
+    }
+    robot.noise.along_per_m = options.vio.along_variance_per_m;
+    robot.noise.cross_per_m = options.vio.cross_variance_per_m;
+    robot.noise.heading_per_rad = options.vio.heading_variance_per_rad;
+    robot.noise.heading_per_m = options.vio.heading_variance_per_m;
   }
+  for (int i : window->rows) {
+    StreamRange range;
+    range.t = rows[i].time;
+    range.from = stream.robots[0].id;
+    range.to = stream.robots[1].id;
+    range.range = rows[i].range - options.range_bias;
+    range.sigma = options.range_sigma;
+    stream.ranges.push_back(range);
+  }
+  StreamOptions stream_options;
+  stream_options.increment_variance_floor = options.vio.floor_variance;
+  examples::StreamWindow built;
+  const Status s = examples::BuildStreamWindow(stream, stream_options, &built);
+  if (!s.ok()) return s;
+  if (built.problem.measurements.size() != window->rows.size()) {
+    return Status::Internal("upf_rpe window: a range was dropped");
+  }
+  window->problem = std::move(built.problem);
   return Status::Ok();
 }
 

@@ -25,7 +25,10 @@
 // `start` seconds after the file's first row for `duration` seconds; at each
 // of these times one range and each robot's VIO pose re-anchored at the first
 // one, p(t) = vio(t_1)^-1 * vio(t) (so each odometry frame is the robot's VIO
-// body frame at t_1), the increment covariances of VioNoiseModel, and the
+// body frame at t_1), the increment covariances of VioNoiseModel propagated
+// through every 10 Hz VIO sample between two measurements (the stream API,
+// rangepose/solvers/stream.h: every 10 Hz pose of the window is a sample,
+// the measurements are ranges at their rows), and the
 // truth T = vicon_A(t_1)^-1 * vicon_B(t_1). A window in which either robot's
 // VIO is invalid at any 10 Hz row between its first and last measurement is
 // rejected (StatusCode::kInvalidArgument, message starting "invalid VIO").
