@@ -150,6 +150,12 @@ struct StreamResult {
   std::vector<std::vector<double>> node_times;
 };
 
+// BuildTeamProblem, then EstimateTeam with options.team. A robot in
+// robots_without_ranges is kUnobservable with a message saying it has no
+// range (the others are still answered); a kInvalidArgument from
+// EstimateTeam (e.g. antenna lever arms or range bias before the team
+// estimator supports them) names the stream's range index, not the built
+// problem's.
 StreamResult EstimateStream(const StreamProblem& stream,
                             const StreamOptions& options = StreamOptions());
 
