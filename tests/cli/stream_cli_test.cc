@@ -174,6 +174,48 @@ TEST(StreamIoTest, BadDocumentsNameThePath) {
   }
 }
 
+// Random byte mutations of a valid document never crash the reader or
+// BuildTeamProblem; every failure is kInvalidArgument with a message.
+TEST(StreamIoTest, MutatedDocumentsNeverCrash) {
+  std::mt19937_64 rng(16);
+  const std::string good = SmallDocument();
+  const std::string alphabet = "0123456789.-e,:[]{}\"ABtxy ";
+  int parsed = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::string text = good;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const size_t at = rng() % text.size();
+      switch (rng() % 3) {
+        case 0:
+          text[at] = alphabet[rng() % alphabet.size()];
+          break;
+        case 1:
+          text.erase(at, 1);
+          break;
+        default:
+          text.insert(at, 1, alphabet[rng() % alphabet.size()]);
+      }
+    }
+    StreamProblem p;
+    StreamDocumentOptions o;
+    const Status s = ParseStreamJson(text, &p, &o);
+    if (!s.ok()) {
+      EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+      EXPECT_FALSE(s.message().empty());
+      continue;
+    }
+    ++parsed;
+    StreamTeamProblem built;
+    const Status b = BuildTeamProblem(p, o.stream, &built);
+    if (!b.ok()) {
+      EXPECT_EQ(b.code(), StatusCode::kInvalidArgument);
+      EXPECT_FALSE(b.message().empty());
+    }
+  }
+  EXPECT_GT(parsed, 100);  // the mutations also reach BuildTeamProblem
+}
+
 // The bundled example: every robot ok, the truth (the simulator with the
 // seed and options the file was written with) inside 3 sigma.
 TEST_F(StreamCliTest, BundledExample) {
