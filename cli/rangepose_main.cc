@@ -17,6 +17,7 @@
 #include "json_io.h"
 #include "rangepose/solvers/estimator.h"
 #include "solve.h"
+#include "stream_io.h"
 #include "team_cli.h"
 
 #ifndef RANGEPOSE_VERSION
@@ -343,6 +344,9 @@ int Run(int argc, char** argv) {
   // Team mode: a .pyfg or .pyfg.gz input, or a team JSON (its "robots"
   // have "poses"), or --team (team_cli.h, docs/team.md).
   if (IsTeamInput(argc, argv)) return RunTeamCli(argc, argv);
+  // Stream mode: a JSON document whose robots have "odometry" (stream_io.h,
+  // docs/streams.md).
+  if (IsStreamInput(argc, argv)) return RunStreamCli(argc, argv);
   gflags::SetUsageMessage(kUsage);
   gflags::SetVersionString(RANGEPOSE_VERSION);
   const CommandLine cl = PreScan(argc, argv);

@@ -20,6 +20,8 @@ add_library(rangepose_solvers STATIC
   src/team_multilateration.cc
   src/team_pair_covariance.cc
   src/team_pairwise.cc
+  src/stream.cc
+  src/stream_checks.cc
   src/team_synchronization.cc
   src/uncertainty.cc
 )
