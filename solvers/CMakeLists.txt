@@ -6,6 +6,8 @@ add_library(rangepose_solvers STATIC
   src/estimator.cc
   src/estimator_options.cc
   src/heading_grid.cc
+  src/online_estimator.cc
+  src/online_warm.cc
   src/initialization.cc
   src/input_checks.cc
   src/outlier_stage.cc

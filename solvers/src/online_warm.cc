@@ -1,0 +1,369 @@
+// The warm path of the online estimator (online_warm.h): Gauss-Newton on the
+// team's joint problem, residuals as team_joint.cc (range: the cost (5) of
+// docs/math.md; odometry: cost_functions/odometry_residual.h), tangent as
+// Pose2Manifold (additive x, y, theta).
+#include "online_warm.h"
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "rangepose/core/angle.h"
+#include "rangepose/cost_functions/odometry_residual.h"
+#include "rangepose/globalinit/odometry.h"
+
+namespace rangepose {
+namespace internal {
+namespace {
+
+// d/dtheta C(theta) v = S C(theta) v with S the rotation by +90 degrees.
+Eigen::Vector2d Perp(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }
+
+struct OdometryTerm {
+  int robot = 0;
+  int k = 0;  // from node k - 1 to node k
+  Pose2 increment;
+  Eigen::Matrix3d sqrt_information;
+};
+
+// The linear system's layout: each free node and frame gets 3 columns.
+struct Layout {
+  std::vector<std::vector<int>> node_column;  // -1 when fixed (k = 0)
+  std::vector<int> frame_column;              // -1 for the reference
+  int num_columns = 0;
+  int first_frame_column = 0;
+};
+
+Layout MakeLayout(const TeamProblem& team, int reference,
+                  const std::vector<std::vector<double>>& node_times) {
+  const int m = static_cast<int>(team.robots.size());
+  Layout layout;
+  layout.node_column.resize(m);
+  struct Node {
+    double t;
+    int r, k;
+  };
+  std::vector<Node> nodes;
+  for (int r = 0; r < m; ++r) {
+    const int n = static_cast<int>(team.robots[r].odometry.poses.size());
+    layout.node_column[r].assign(n, -1);
+    for (int k = 1; k < n; ++k) nodes.push_back({node_times[r][k], r, k});
+  }
+  // Time order interleaves the robots' chains: the odometry terms and the
+  // ranges (between nodes at one instant) then stay near the diagonal.
+  std::stable_sort(nodes.begin(), nodes.end(),
+                   [](const Node& a, const Node& b) { return a.t < b.t; });
+  int c = 0;
+  for (const Node& n : nodes) {
+    layout.node_column[n.r][n.k] = c;
+    c += 3;
+  }
+  layout.first_frame_column = c;
+  layout.frame_column.assign(m, -1);
+  for (int r = 0; r < m; ++r) {
+    if (r == reference) continue;
+    layout.frame_column[r] = c;
+    c += 3;
+  }
+  layout.num_columns = c;
+  return layout;
+}
+
+struct RangeLinearization {
+  double residual = 0.0;
+  Eigen::RowVector3d j_frame_a, j_pose_a, j_frame_b, j_pose_b;
+};
+
+// r = (|q_a - q_b| - z) / sigma, q = t_F + C(phi) (p + C(theta) antenna).
+RangeLinearization LinearizeRange(const TeamRange& range,
+                                  const std::vector<Pose2>& frames,
+                                  const std::vector<std::vector<Pose2>>& poses,
+                                  bool jacobians) {
+  const Pose2& fa = frames[range.robot_a];
+  const Pose2& fb = frames[range.robot_b];
+  const Pose2& xa = poses[range.robot_a][range.node_a];
+  const Pose2& xb = poses[range.robot_b][range.node_b];
+  const Eigen::Vector2d arm_a = xa.rotation() * range.antenna_a;
+  const Eigen::Vector2d arm_b = xb.rotation() * range.antenna_b;
+  const Eigen::Vector2d la = xa.translation() + arm_a;  // in a's frame
+  const Eigen::Vector2d lb = xb.translation() + arm_b;
+  const Eigen::Matrix2d ca = fa.rotation(), cb = fb.rotation();
+  const Eigen::Vector2d d =
+      (fa.translation() + ca * la) - (fb.translation() + cb * lb);
+  const double inv_sigma = 1.0 / range.sigma;
+  RangeLinearization out;
+  const double rho = d.norm();
+  if (rho < 1e-12) {  // zero gradient at coincident positions, as the team
+    out.residual = -range.range * inv_sigma;
+    out.j_frame_a.setZero();
+    out.j_pose_a.setZero();
+    out.j_frame_b.setZero();
+    out.j_pose_b.setZero();
+    return out;
+  }
+  out.residual = (rho - range.range) * inv_sigma;
+  if (!jacobians) return out;
+  const Eigen::RowVector2d u = d.transpose() / rho * inv_sigma;
+  out.j_frame_a << u, u * Perp(ca * la);
+  out.j_pose_a << u * ca, u * ca * Perp(arm_a);
+  out.j_frame_b << -u, -u * Perp(cb * lb);
+  out.j_pose_b << -u * cb, -u * cb * Perp(arm_b);
+  return out;
+}
+
+// e = [C(th_a)^T (p_b - p_a) - m_t; wrap(th_b - th_a - m_th)], r = S e.
+void LinearizeOdometry(const OdometryTerm& term, const Pose2& a, const Pose2& b,
+                       Eigen::Vector3d* r, Eigen::Matrix3d* ja,
+                       Eigen::Matrix3d* jb) {
+  const double c = std::cos(a.theta), s = std::sin(a.theta);
+  const double dx = b.x - a.x, dy = b.y - a.y;
+  Eigen::Vector3d e(c * dx + s * dy - term.increment.x,
+                    -s * dx + c * dy - term.increment.y,
+                    WrapAngle(b.theta - a.theta - term.increment.theta));
+  *r = term.sqrt_information * e;
+  if (ja == nullptr) return;
+  Eigen::Matrix3d da;
+  da << -c, -s, -s * dx + c * dy,  //
+      s, -c, -c * dx - s * dy,     //
+      0, 0, -1;
+  Eigen::Matrix3d db;
+  db << c, s, 0,  //
+      -s, c, 0,   //
+      0, 0, 1;
+  *ja = term.sqrt_information * da;
+  *jb = term.sqrt_information * db;
+}
+
+class WarmSystem {
+ public:
+  WarmSystem(const TeamProblem& team, int reference,
+             const std::vector<bool>& use_range,
+             const std::vector<std::vector<double>>& node_times)
+      : team_(team), reference_(reference), use_range_(use_range) {
+    layout_ = MakeLayout(team, reference, node_times);
+    const int m = static_cast<int>(team.robots.size());
+    for (int r = 0; r < m; ++r) {
+      const OdometryChain& chain = team.robots[r].odometry;
+      for (size_t k = 1; k < chain.poses.size(); ++k) {
+        OdometryTerm term;
+        term.robot = r;
+        term.k = static_cast<int>(k);
+        term.increment = Between(chain.poses[k - 1], chain.poses[k]);
+        if (!OdometrySqrtInformation(chain.increment_covariances[k - 1],
+                                     &term.sqrt_information)
+                 .ok()) {
+          valid_ = false;
+        }
+        odometry_.push_back(term);
+      }
+    }
+  }
+
+  bool valid() const { return valid_; }
+  const Layout& layout() const { return layout_; }
+
+  double Cost(const WarmSolution& s) const {
+    double cost = 0.0;
+    for (size_t i = 0; i < team_.ranges.size(); ++i) {
+      if (!use_range_[i]) continue;
+      const double r =
+          LinearizeRange(team_.ranges[i], s.frames, s.poses, false).residual;
+      cost += 0.5 * r * r;
+    }
+    for (const OdometryTerm& t : odometry_) {
+      Eigen::Vector3d r;
+      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
+                        nullptr, nullptr);
+      cost += 0.5 * r.squaredNorm();
+    }
+    return cost;
+  }
+
+  // H = J^T J (lower triangle) and g = J^T r at s.
+  void Linearize(const WarmSolution& s, Eigen::SparseMatrix<double>* h,
+                 Eigen::VectorXd* g) {
+    triplets_.clear();
+    g->setZero(layout_.num_columns);
+    for (size_t i = 0; i < team_.ranges.size(); ++i) {
+      if (!use_range_[i]) continue;
+      const TeamRange& range = team_.ranges[i];
+      const RangeLinearization lin =
+          LinearizeRange(range, s.frames, s.poses, true);
+      const int cols[4] = {layout_.frame_column[range.robot_a],
+                           layout_.node_column[range.robot_a][range.node_a],
+                           layout_.frame_column[range.robot_b],
+                           layout_.node_column[range.robot_b][range.node_b]};
+      const Eigen::RowVector3d* jac[4] = {&lin.j_frame_a, &lin.j_pose_a,
+                                          &lin.j_frame_b, &lin.j_pose_b};
+      for (int p = 0; p < 4; ++p) {
+        if (cols[p] < 0) continue;
+        g->segment<3>(cols[p]) += jac[p]->transpose() * lin.residual;
+        for (int q = 0; q < 4; ++q) {
+          if (cols[q] < 0 || cols[q] > cols[p]) continue;
+          AddBlock(cols[p], cols[q], jac[p]->transpose() * *jac[q]);
+        }
+      }
+    }
+    for (const OdometryTerm& t : odometry_) {
+      Eigen::Vector3d r;
+      Eigen::Matrix3d ja, jb;
+      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
+                        &ja, &jb);
+      const int ca = layout_.node_column[t.robot][t.k - 1];
+      const int cb = layout_.node_column[t.robot][t.k];
+      if (ca >= 0) {
+        g->segment<3>(ca) += ja.transpose() * r;
+        AddBlock(ca, ca, ja.transpose() * ja);
+      }
+      g->segment<3>(cb) += jb.transpose() * r;
+      AddBlock(cb, cb, jb.transpose() * jb);
+      if (ca >= 0) {
+        if (cb > ca) {
+          AddBlock(cb, ca, jb.transpose() * ja);
+        } else {
+          AddBlock(ca, cb, ja.transpose() * jb);
+        }
+      }
+    }
+    h->resize(layout_.num_columns, layout_.num_columns);
+    h->setFromTriplets(triplets_.begin(), triplets_.end());
+  }
+
+ private:
+  // Block (row, col) with row >= col; only its lower part when row == col.
+  void AddBlock(int row, int col, const Eigen::Matrix3d& b) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        if (row == col && j > i) continue;
+        triplets_.emplace_back(row + i, col + j, b(i, j));
+      }
+    }
+  }
+
+  const TeamProblem& team_;
+  int reference_;
+  const std::vector<bool>& use_range_;
+  Layout layout_;
+  std::vector<OdometryTerm> odometry_;
+  std::vector<Eigen::Triplet<double>> triplets_;
+  bool valid_ = true;
+};
+
+void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
+               WarmSolution* s) {
+  auto add = [&](int col, Pose2* p) {
+    if (col < 0) return;
+    p->x += scale * step(col);
+    p->y += scale * step(col + 1);
+    p->theta = WrapAngle(p->theta + scale * step(col + 2));
+  };
+  for (size_t r = 0; r < s->poses.size(); ++r) {
+    add(layout.frame_column[r], &s->frames[r]);
+    for (size_t k = 0; k < s->poses[r].size(); ++k) {
+      add(layout.node_column[r][k], &s->poses[r][k]);
+    }
+  }
+}
+
+}  // namespace
+
+double WarmRangeResidual(const TeamRange& range,
+                         const std::vector<Pose2>& frames,
+                         const std::vector<std::vector<Pose2>>& poses) {
+  return LinearizeRange(range, frames, poses, false).residual;
+}
+
+Status SolveWarm(const TeamProblem& team, int reference,
+                 const std::vector<bool>& use_range,
+                 const std::vector<std::vector<double>>& node_times,
+                 int max_iterations, double tolerance, WarmSolution* s) {
+  WarmSystem system(team, reference, use_range, node_times);
+  if (!system.valid()) {
+    return Status::SolverFailure(
+        "warm path: an odometry increment covariance is not SPD");
+  }
+  const Layout& layout = system.layout();
+  using Cholesky =
+      Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower,
+                           Eigen::NaturalOrdering<int>>;
+  Cholesky llt;
+  Eigen::SparseMatrix<double> h;
+  Eigen::VectorXd g;
+  s->iterations = 0;
+  s->converged = false;
+  s->has_covariance = false;
+  double cost = system.Cost(*s);
+  bool analyzed = false;
+  for (int it = 0; it < max_iterations; ++it) {
+    system.Linearize(*s, &h, &g);
+    if (!analyzed) {
+      llt.analyzePattern(h);
+      analyzed = true;
+    }
+    llt.factorize(h);
+    if (llt.info() != Eigen::Success) {
+      return Status::SolverFailure(
+          "warm path: the normal equations are singular (some frame or pose "
+          "is not determined)");
+    }
+    const Eigen::VectorXd step = -llt.solve(g);
+    if (!step.allFinite()) {
+      return Status::SolverFailure("warm path: the step is not finite");
+    }
+    ++s->iterations;
+    // Step halving keeps the cost from rising far from the minimum.
+    double scale = 1.0;
+    WarmSolution trial = *s;
+    double trial_cost = 0.0;
+    for (int halving = 0; halving < 6; ++halving, scale *= 0.5) {
+      trial.frames = s->frames;
+      trial.poses = s->poses;
+      ApplyStep(layout, step, scale, &trial);
+      trial_cost = system.Cost(trial);
+      if (trial_cost <= cost * (1.0 + 1e-12) + 1e-12) break;
+    }
+    const bool decreased = trial_cost <= cost * (1.0 + 1e-12) + 1e-12;
+    if (decreased) {
+      s->frames = std::move(trial.frames);
+      s->poses = std::move(trial.poses);
+      cost = trial_cost;
+    }
+    if (!decreased || scale * step.lpNorm<Eigen::Infinity>() < tolerance) {
+      s->converged = true;
+      break;
+    }
+  }
+  s->cost = cost;
+  // The frames' marginal covariance: the frame rows of H^-1 at the optimum.
+  system.Linearize(*s, &h, &g);
+  if (!analyzed) llt.analyzePattern(h);
+  llt.factorize(h);
+  if (llt.info() != Eigen::Success) {
+    return Status::SolverFailure(
+        "warm path: the normal equations are singular at the optimum");
+  }
+  const int m = static_cast<int>(team.robots.size());
+  const int nf = layout.num_columns - layout.first_frame_column;
+  Eigen::MatrixXd e = Eigen::MatrixXd::Zero(layout.num_columns, nf);
+  e.bottomRows(nf).setIdentity();
+  const Eigen::MatrixXd x = llt.solve(e);
+  const Eigen::MatrixXd frames = x.bottomRows(nf);
+  s->frame_covariance.setZero(3 * m, 3 * m);
+  for (int a = 0; a < m; ++a) {
+    for (int b = 0; b < m; ++b) {
+      const int ca = layout.frame_column[a], cb = layout.frame_column[b];
+      if (ca < 0 || cb < 0) continue;
+      s->frame_covariance.block<3, 3>(3 * a, 3 * b) = frames.block<3, 3>(
+          ca - layout.first_frame_column, cb - layout.first_frame_column);
+    }
+  }
+  s->frame_covariance =
+      0.5 * (s->frame_covariance + s->frame_covariance.transpose());
+  s->has_covariance = s->frame_covariance.allFinite();
+  return Status::Ok();
+}
+
+}  // namespace internal
+}  // namespace rangepose

@@ -1,0 +1,54 @@
+// The online estimator's warm path (online_estimator.h, docs/streams.md
+// "Online"): Gauss-Newton on the team's joint maximum-likelihood problem
+// (the cost (5) over all ranges plus the odometry residuals, as in
+// team_joint.cc) from a given state, with a sparse Cholesky factorization
+// in time order (every robot's nodes interleaved by time, the frames last),
+// so the fill stays within a band of width ~3M and the frames' marginal
+// covariance is the inverse of the last block's Schur complement.
+#ifndef RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
+#define RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "rangepose/core/status.h"
+#include "rangepose/core/types.h"
+#include "rangepose/solvers/team_estimator.h"
+
+namespace rangepose {
+namespace internal {
+
+struct WarmSolution {
+  // In: the start; out: the optimum. frames[reference] and every
+  // poses[r][0] are held fixed.
+  std::vector<Pose2> frames;
+  std::vector<std::vector<Pose2>> poses;
+  double cost = 0.0;  // 1/2 sum of squared whitened residuals (all terms)
+  int iterations = 0;
+  bool converged = false;
+  // Marginal covariance of the frames (3M x 3M, rows of the reference
+  // zero), in the tangent of Pose2Manifold (x, y, theta).
+  bool has_covariance = false;
+  Eigen::MatrixXd frame_covariance;
+};
+
+// The whitened residual (|F_a(x_a (+) antenna_a) - F_b(x_b (+) antenna_b)|
+// - z) / sigma of one range at the given state.
+double WarmRangeResidual(const TeamRange& range,
+                         const std::vector<Pose2>& frames,
+                         const std::vector<std::vector<Pose2>>& poses);
+
+// Gauss-Newton (with step halving when the cost rises) over the frames and
+// node poses, using the ranges with use_range[i]. node_times[r][k] orders
+// the variables. kSolverFailure when the normal equations are singular
+// (has_covariance false) or a step is not finite. The team's chains must
+// have SPD increment covariances.
+Status SolveWarm(const TeamProblem& team, int reference,
+                 const std::vector<bool>& use_range,
+                 const std::vector<std::vector<double>>& node_times,
+                 int max_iterations, double tolerance, WarmSolution* solution);
+
+}  // namespace internal
+}  // namespace rangepose
+
+#endif  // RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
