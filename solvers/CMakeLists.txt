@@ -7,6 +7,7 @@ add_library(rangepose_solvers STATIC
   src/estimator_options.cc
   src/heading_grid.cc
   src/online_estimator.cc
+  src/online_replay.cc
   src/online_warm.cc
   src/initialization.cc
   src/input_checks.cc

@@ -46,3 +46,6 @@ add_subdirectory(examples)
 # The pipeline's stages are internal to the solvers library.
 target_include_directories(pipeline_stages_test
                            PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
+# The online estimator's warm path is internal to the solvers library.
+target_include_directories(online_warm_test
+                           PRIVATE ${PROJECT_SOURCE_DIR}/solvers/src)
