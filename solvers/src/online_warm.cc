@@ -1,7 +1,9 @@
-// The warm path of the online estimator (online_warm.h): Gauss-Newton on the
-// team's joint problem, residuals as team_joint.cc (range: the cost (5) of
-// docs/math.md; odometry: cost_functions/odometry_residual.h), tangent as
-// Pose2Manifold (additive x, y, theta).
+// The warm path of the online estimator (online_warm.h): Newton on the
+// team's joint problem (Gauss-Newton's J^T J plus the residuals' second
+// derivatives, which make the convergence quadratic), residuals as
+// team_joint.cc (range: the cost (5) of docs/math.md; odometry:
+// cost_functions/odometry_residual.h), tangent as Pose2Manifold (additive x, y,
+// theta).
 #include "online_warm.h"
 
 #include <Eigen/SparseCholesky>
@@ -74,13 +76,16 @@ Layout MakeLayout(const TeamProblem& team, int reference,
 struct RangeLinearization {
   double residual = 0.0;
   Eigen::RowVector3d j_frame_a, j_pose_a, j_frame_b, j_pose_b;
+  // r times the Hessian of r over (frame a, pose a, frame b, pose b): the
+  // second-order term of the cost's Hessian that Gauss-Newton leaves out.
+  Eigen::Matrix<double, 12, 12> curvature;
 };
 
 // r = (|q_a - q_b| - z) / sigma, q = t_F + C(phi) (p + C(theta) antenna).
 RangeLinearization LinearizeRange(const TeamRange& range,
                                   const std::vector<Pose2>& frames,
                                   const std::vector<std::vector<Pose2>>& poses,
-                                  bool jacobians) {
+                                  bool jacobians, bool second_order) {
   const Pose2& fa = frames[range.robot_a];
   const Pose2& fb = frames[range.robot_b];
   const Pose2& xa = poses[range.robot_a][range.node_a];
@@ -101,6 +106,7 @@ RangeLinearization LinearizeRange(const TeamRange& range,
     out.j_pose_a.setZero();
     out.j_frame_b.setZero();
     out.j_pose_b.setZero();
+    out.curvature.setZero();
     return out;
   }
   out.residual = (rho - range.range) * inv_sigma;
@@ -110,13 +116,49 @@ RangeLinearization LinearizeRange(const TeamRange& range,
   out.j_pose_a << u * ca, u * ca * Perp(arm_a);
   out.j_frame_b << -u, -u * Perp(cb * lb);
   out.j_pose_b << -u * cb, -u * cb * Perp(arm_b);
+  if (!second_order) return out;
+  // Hessian of rho: J_d^T (I - n n^T) J_d / rho + sum_k n_k d^2 d_k, n = d /
+  // rho, J_d the 2 x 12 Jacobian of d; d^2 q / dphi^2 = -C(phi) l,
+  // d^2 q / dphi dp = S C(phi), d^2 q / dphi dtheta = d^2 q / dtheta^2 =
+  // -C(phi) C(theta) antenna.
+  const Eigen::Vector2d n = d / rho;
+  Eigen::Matrix<double, 2, 12> jd;
+  jd.block<2, 2>(0, 0).setIdentity();
+  jd.col(2) = Perp(ca * la);
+  jd.block<2, 2>(0, 3) = ca;
+  jd.col(5) = ca * Perp(arm_a);
+  jd.block<2, 2>(0, 6) = -Eigen::Matrix2d::Identity();
+  jd.col(8) = -Perp(cb * lb);
+  jd.block<2, 2>(0, 9) = -cb;
+  jd.col(11) = -cb * Perp(arm_b);
+  Eigen::Matrix<double, 12, 12> h =
+      jd.transpose() * (Eigen::Matrix2d::Identity() - n * n.transpose()) * jd /
+      rho;
+  const Eigen::RowVector2d ns(n.y(), -n.x());  // n^T S
+  auto add = [&](int o, double sign, const Eigen::Matrix2d& c,
+                 const Eigen::Vector2d& l, const Eigen::Vector2d& arm) {
+    h(o + 2, o + 2) -= sign * n.dot(c * l);
+    const Eigen::RowVector2d v = sign * ns * c;
+    h(o + 2, o + 3) += v(0);
+    h(o + 3, o + 2) += v(0);
+    h(o + 2, o + 4) += v(1);
+    h(o + 4, o + 2) += v(1);
+    const double w = -sign * n.dot(c * arm);
+    h(o + 2, o + 5) += w;
+    h(o + 5, o + 2) += w;
+    h(o + 5, o + 5) += w;
+  };
+  add(0, 1.0, ca, la, arm_a);
+  add(6, -1.0, cb, lb, arm_b);
+  out.curvature = (out.residual * inv_sigma) * h;
   return out;
 }
 
 // e = [C(th_a)^T (p_b - p_a) - m_t; wrap(th_b - th_a - m_th)], r = S e.
 void LinearizeOdometry(const OdometryTerm& term, const Pose2& a, const Pose2& b,
                        Eigen::Vector3d* r, Eigen::Matrix3d* ja,
-                       Eigen::Matrix3d* jb) {
+                       Eigen::Matrix3d* jb,
+                       Eigen::Matrix<double, 6, 6>* curvature = nullptr) {
   const double c = std::cos(a.theta), s = std::sin(a.theta);
   const double dx = b.x - a.x, dy = b.y - a.y;
   Eigen::Vector3d e(c * dx + s * dy - term.increment.x,
@@ -134,6 +176,18 @@ void LinearizeOdometry(const OdometryTerm& term, const Pose2& a, const Pose2& b,
       0, 0, 1;
   *ja = term.sqrt_information * da;
   *jb = term.sqrt_information * db;
+  if (curvature == nullptr) return;
+  // sum_i w_i Hessian(e_i), w = S^T r; only the rotation C(th_a)^T has
+  // second derivatives (in th_a, and th_a with the positions).
+  const Eigen::Vector3d w = term.sqrt_information.transpose() * *r;
+  Eigen::Matrix<double, 6, 6>& h = *curvature;
+  h.setZero();
+  h(2, 2) = w(0) * (-c * dx - s * dy) + w(1) * (s * dx - c * dy);
+  const double h20 = w(0) * s + w(1) * c, h21 = -w(0) * c + w(1) * s;
+  h(2, 0) = h(0, 2) = h20;
+  h(2, 1) = h(1, 2) = h21;
+  h(2, 3) = h(3, 2) = -h20;
+  h(2, 4) = h(4, 2) = -h21;
 }
 
 class WarmSystem {
@@ -169,7 +223,8 @@ class WarmSystem {
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       const double r =
-          LinearizeRange(team_.ranges[i], s.frames, s.poses, false).residual;
+          LinearizeRange(team_.ranges[i], s.frames, s.poses, false, false)
+              .residual;
       cost += 0.5 * r * r;
     }
     for (const OdometryTerm& t : odometry_) {
@@ -181,16 +236,18 @@ class WarmSystem {
     return cost;
   }
 
-  // H = J^T J (lower triangle) and g = J^T r at s.
-  void Linearize(const WarmSolution& s, Eigen::SparseMatrix<double>* h,
-                 Eigen::VectorXd* g) {
+  // H = J^T J (lower triangle) and g = J^T r at s; with second_order the
+  // ranges' second-order terms are added to H (Newton's Hessian of the range
+  // terms).
+  void Linearize(const WarmSolution& s, bool second_order,
+                 Eigen::SparseMatrix<double>* h, Eigen::VectorXd* g) {
     triplets_.clear();
     g->setZero(layout_.num_columns);
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       const TeamRange& range = team_.ranges[i];
       const RangeLinearization lin =
-          LinearizeRange(range, s.frames, s.poses, true);
+          LinearizeRange(range, s.frames, s.poses, true, second_order);
       const int cols[4] = {layout_.frame_column[range.robot_a],
                            layout_.node_column[range.robot_a][range.node_a],
                            layout_.frame_column[range.robot_b],
@@ -202,28 +259,32 @@ class WarmSystem {
         g->segment<3>(cols[p]) += jac[p]->transpose() * lin.residual;
         for (int q = 0; q < 4; ++q) {
           if (cols[q] < 0 || cols[q] > cols[p]) continue;
-          AddBlock(cols[p], cols[q], jac[p]->transpose() * *jac[q]);
+          Eigen::Matrix3d b = jac[p]->transpose() * *jac[q];
+          if (second_order) b += lin.curvature.block<3, 3>(3 * p, 3 * q);
+          AddBlock(cols[p], cols[q], b);
         }
       }
     }
     for (const OdometryTerm& t : odometry_) {
       Eigen::Vector3d r;
       Eigen::Matrix3d ja, jb;
+      Eigen::Matrix<double, 6, 6> curvature;
       LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
-                        &ja, &jb);
+                        &ja, &jb, second_order ? &curvature : nullptr);
+      if (!second_order) curvature.setZero();
       const int ca = layout_.node_column[t.robot][t.k - 1];
       const int cb = layout_.node_column[t.robot][t.k];
       if (ca >= 0) {
         g->segment<3>(ca) += ja.transpose() * r;
-        AddBlock(ca, ca, ja.transpose() * ja);
+        AddBlock(ca, ca, ja.transpose() * ja + curvature.block<3, 3>(0, 0));
       }
       g->segment<3>(cb) += jb.transpose() * r;
-      AddBlock(cb, cb, jb.transpose() * jb);
+      AddBlock(cb, cb, jb.transpose() * jb + curvature.block<3, 3>(3, 3));
       if (ca >= 0) {
         if (cb > ca) {
-          AddBlock(cb, ca, jb.transpose() * ja);
+          AddBlock(cb, ca, jb.transpose() * ja + curvature.block<3, 3>(3, 0));
         } else {
-          AddBlock(ca, cb, ja.transpose() * jb);
+          AddBlock(ca, cb, ja.transpose() * jb + curvature.block<3, 3>(0, 3));
         }
       }
     }
@@ -272,7 +333,7 @@ void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
 double WarmRangeResidual(const TeamRange& range,
                          const std::vector<Pose2>& frames,
                          const std::vector<std::vector<Pose2>>& poses) {
-  return LinearizeRange(range, frames, poses, false).residual;
+  return LinearizeRange(range, frames, poses, false, false).residual;
 }
 
 Status SolveWarm(const TeamProblem& team, int reference,
@@ -297,12 +358,18 @@ Status SolveWarm(const TeamProblem& team, int reference,
   double cost = system.Cost(*s);
   bool analyzed = false;
   for (int it = 0; it < max_iterations; ++it) {
-    system.Linearize(*s, &h, &g);
+    // Newton on the range terms (quadratic convergence near the minimum);
+    // Gauss-Newton when that Hessian is not positive definite.
+    system.Linearize(*s, true, &h, &g);
     if (!analyzed) {
       llt.analyzePattern(h);
       analyzed = true;
     }
     llt.factorize(h);
+    if (llt.info() != Eigen::Success) {
+      system.Linearize(*s, false, &h, &g);
+      llt.factorize(h);
+    }
     if (llt.info() != Eigen::Success) {
       return Status::SolverFailure(
           "warm path: the normal equations are singular (some frame or pose "
@@ -330,14 +397,18 @@ Status SolveWarm(const TeamProblem& team, int reference,
       s->poses = std::move(trial.poses);
       cost = trial_cost;
     }
-    if (!decreased || scale * step.lpNorm<Eigen::Infinity>() < tolerance) {
+    // The step's length in standard deviations: sqrt(step^T H step), with
+    // H step = -g.
+    const double sigmas = std::sqrt(std::max(0.0, -g.dot(step)));
+    if (!decreased || scale * sigmas < tolerance) {
       s->converged = true;
       break;
     }
   }
   s->cost = cost;
-  // The frames' marginal covariance: the frame rows of H^-1 at the optimum.
-  system.Linearize(*s, &h, &g);
+  // The frames' marginal covariance: the frame rows of (J^T J)^-1 at the
+  // optimum (as ceres::Covariance).
+  system.Linearize(*s, false, &h, &g);
   if (!analyzed) llt.analyzePattern(h);
   llt.factorize(h);
   if (llt.info() != Eigen::Success) {

@@ -1,5 +1,5 @@
 // The online estimator's warm path (online_estimator.h, docs/streams.md
-// "Online"): Gauss-Newton on the team's joint maximum-likelihood problem
+// "Online"): Newton on the team's joint maximum-likelihood problem
 // (the cost (5) over all ranges plus the odometry residuals, as in
 // team_joint.cc) from a given state, with a sparse Cholesky factorization
 // in time order (every robot's nodes interleaved by time, the frames last),
@@ -38,11 +38,15 @@ double WarmRangeResidual(const TeamRange& range,
                          const std::vector<Pose2>& frames,
                          const std::vector<std::vector<Pose2>>& poses);
 
-// Gauss-Newton (with step halving when the cost rises) over the frames and
-// node poses, using the ranges with use_range[i]. node_times[r][k] orders
-// the variables. kSolverFailure when the normal equations are singular
-// (has_covariance false) or a step is not finite. The team's chains must
-// have SPD increment covariances.
+// Newton (the exact Hessian of the cost: J^T J plus r_i times each
+// residual's Hessian; Gauss-Newton's J^T J when that is not positive
+// definite), with step halving when the cost rises, over the frames and
+// node poses, using the ranges with use_range[i]; converged when a step's
+// length in standard deviations, sqrt(-g^T step) = sqrt(step^T H step), is
+// below `tolerance`. The covariance is from J^T J at the optimum.
+// node_times[r][k] orders the variables. kSolverFailure when the normal
+// equations are singular (has_covariance false) or a step is not finite. The
+// team's chains must have SPD increment covariances.
 Status SolveWarm(const TeamProblem& team, int reference,
                  const std::vector<bool>& use_range,
                  const std::vector<std::vector<double>>& node_times,

@@ -12,7 +12,7 @@
 //   full: EstimateStream (stream.h) on the window, i.e. the whole team
 //     pipeline with its global initializer (SD-WLS in every pair), cycle
 //     tests, joint problem, covariance and ambiguity checks;
-//   warm: Gauss-Newton on the joint maximum-likelihood problem of the
+//   warm: Newton on the joint maximum-likelihood problem of the
 //     window (the cost (5) summed over all ranges, plus the odometry
 //     residuals: frames and every node pose), started from the last answer,
 //     with the frames' marginal covariance from the same factorization.
@@ -89,11 +89,13 @@ struct OnlineOptions {
   // While the answer is not ok, the full path runs again after this many
   // new ranges (>= 1). Default 10.
   int retry_ranges = 10;
-  // Gauss-Newton iterations of the warm path (>= 1). Default 10.
+  // Newton iterations of the warm path (>= 1). Default 10.
   int warm_iterations = 10;
-  // The warm path converges when the largest step component (m, rad) is
-  // below this (> 0). Default 1e-8.
-  double warm_tolerance = 1e-8;
+  // The warm path converges when a Newton step's length in standard
+  // deviations (sqrt(step^T H step), over all frames and poses) is below
+  // this (> 0); the convergence is quadratic, so the answer is then well
+  // within that of the optimum. Default 1e-3.
+  double warm_tolerance = 1e-3;
 
   bool IsValid(std::string* error) const;
 };
@@ -101,7 +103,7 @@ struct OnlineOptions {
 enum class OnlinePath {
   kNone,  // nothing to solve yet (no range in the window)
   kHeld,  // the last answer returned unchanged (see retry_ranges)
-  kWarm,  // Gauss-Newton from the last answer
+  kWarm,  // Newton from the last answer
   kFull,  // EstimateStream on the window
 };
 const char* OnlinePathName(OnlinePath path);  // "none", "held", ...
@@ -122,7 +124,7 @@ struct OnlineResult {
   int window_ranges = 0;  // ranges in the window
   int new_ranges = 0;     // ranges that entered the window since last update
   // Warm path: the misfit statistic (sum of squared whitened residuals of
-  // the new ranges at the warm optimum) and its bound; Gauss-Newton
+  // the new ranges at the warm optimum) and its bound; Newton
   // iterations. Zero otherwise.
   double refit_statistic = 0.0;
   double refit_bound = 0.0;
