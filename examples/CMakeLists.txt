@@ -17,3 +17,11 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/upf_rpe.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/two_robot_experiment.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/outlier_evaluation.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/team.cmake)
+# The NEES of EstimateStream over many simulated logs (docs/streams.md).
+add_executable(stream_consistency stream_consistency.cc)
+target_link_libraries(stream_consistency PRIVATE rangepose::solvers
+  rangepose::testing rangepose_example_flags)
+# A simulated log as a stream document (examples/data/stream_three_robots.json).
+add_executable(simulate_stream simulate_stream.cc)
+target_link_libraries(simulate_stream PRIVATE rangepose::testing
+  rangepose_cli_team rangepose_example_flags)
