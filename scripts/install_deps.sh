@@ -19,6 +19,7 @@ packages=(
   clang-format gnuplot-nox zlib1g-dev
   python3-dev python3-pybind11 pybind11-dev python3-numpy python3-pytest
   python3-matplotlib
+  qemu-user
   "$@"
 )
 

@@ -8,10 +8,13 @@
 #      and the installed Python package (python/) on it,
 #   4. build/bin/rangepose_bench once with a tiny minimum time,
 #   5. clang-format --dry-run -Werror on every *.h and *.cc,
-#   5b. the portable SD-WLS kernel: the globalinit tests built with
-#      -DRANGEPOSE_KERNEL_DISPATCH=OFF (baseline x86-64 code only, no AVX2
-#      clone) in their own build directory, run under
-#      `qemu-x86_64 -cpu Westmere` when qemu is installed,
+#   5b. the portable SD-WLS kernel, under `qemu-x86_64 -cpu Westmere` (a CPU
+#      without AVX2; scripts/install_deps.sh installs qemu-user, the stage
+#      runs natively when it is missing): the default build's SD-WLS tests
+#      and the CLI on the bundled example (one binary, kernel picked at run
+#      time), then the SD-WLS tests built with -DRANGEPOSE_KERNEL_DISPATCH=OFF
+#      (baseline x86-64 code only, no AVX2 clone) in their own build
+#      directory,
 #   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
 #      scripts/run_sanitized_tests.sh (ctest under ASan + UBSan, its own
 #      build directory) and scripts/run_fuzz.sh (FUZZ_SECONDS, default 60).
@@ -169,6 +172,20 @@ run_format() {
 
 run_portable_kernel() {
   local dir="$work/portable-build" t runner=()
+  if command -v qemu-x86_64 >/dev/null 2>&1 && [ "$(uname -m)" = x86_64 ]; then
+    runner=(qemu-x86_64 -cpu Westmere)
+  else
+    echo "portable-kernel: qemu-x86_64 not installed; running natively"
+  fi
+  # The default (dispatching) build: the same binaries run without AVX2.
+  for t in sdwls_solver_test sdwls_brute_force_test sdwls_allocation_test; do
+    RANGEPOSE_TEST_SCALE=0.2 "${runner[@]}" "$build_abs/bin/$t" || return 1
+  done
+  "${runner[@]}" "$build_abs/bin/rangepose" \
+    --input=examples/data/two_robots.json >"$work/portable-example.json" ||
+    { cat "$work/portable-example.json"; return 1; }
+  grep -q '"status": *"ok"' "$work/portable-example.json" || return 1
+  echo "portable-kernel: ${runner[*]:-native} $build_abs/bin/rangepose: ok"
   cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE="$BUILD_TYPE" \
     -DRANGEPOSE_BUILD_TESTS=ON -DRANGEPOSE_BUILD_EXAMPLES=OFF \
     -DRANGEPOSE_BUILD_BENCHMARKS=OFF -DRANGEPOSE_KERNEL_DISPATCH=OFF \
@@ -176,9 +193,6 @@ run_portable_kernel() {
     { cat "$work/portable-configure.log"; return 1; }
   cmake --build "$dir" -j "$JOBS" --target sdwls_solver_test \
     sdwls_brute_force_test sdwls_allocation_test || return 1
-  if command -v qemu-x86_64 >/dev/null 2>&1; then
-    runner=(qemu-x86_64 -cpu Westmere)
-  fi
   for t in sdwls_solver_test sdwls_brute_force_test sdwls_allocation_test; do
     RANGEPOSE_TEST_SCALE=0.2 "${runner[@]}" "$dir/bin/$t" || return 1
   done

@@ -3,12 +3,14 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <limits>
 #include <string>
 
+#include "rangepose/core/sigma_floor.h"
 #include "rangepose/core/validation.h"
 #include "rangepose/globalinit/three_range_solver.h"
 #include "sdwls_kernel.h"
@@ -21,9 +23,6 @@ namespace {
 
 namespace tmpl = internal::sdwls_template;
 
-// sigma_i >= this times the median sigma in the data matrix M (not in the
-// residual polish); see Solve.
-constexpr double kRelativeSigmaFloor = 1e-3;
 // Roots kept after polishing on M, before the residual-based polish.
 constexpr double kLooseAcceptTolerance = 1e-4;
 using Complex = std::complex<double>;
@@ -215,6 +214,23 @@ class ResidualModel {
     full_ = !covariance.is_diagonal();
   }
 
+  // With diagonal R, ranges with sigma below `sigma_floor` (normalised
+  // units) are classified as precise (see IsMinimum).
+  void SetSigmaFloor(const std::vector<RangeMeasurement>& measurements,
+                     double sigma_floor) {
+    if (full_) return;
+    precise_.assign(measurements.size(), false);
+    floor_weights_ = weights_;
+    for (size_t i = 0; i < measurements.size(); ++i) {
+      const double sigma = measurements[i].sigma;
+      if (sigma < sigma_floor) {
+        precise_[i] = true;
+        const double ratio = sigma / sigma_floor;
+        floor_weights_(static_cast<Eigen::Index>(i)) *= ratio * ratio;
+      }
+    }
+  }
+
   // Cost (13), and its gradient and Hessian in (x, y, theta). Returns the
   // gradient relative to the magnitude of its terms (2 x (14a-b)).
   double Evaluate(const Pose2& pose, double* cost, Eigen::Vector3d* gradient,
@@ -288,9 +304,142 @@ class ResidualModel {
     return relative;
   }
 
+  // With precise ranges (SetSigmaFloor) (13) is, to rounding, the other
+  // ranges' cost F_o constrained to e_j = 0 for the precise ranges j: their
+  // Hessian is 1e21 times larger along the de_j and all rounding in the
+  // other directions, and W e of a precise range is rounding noise times
+  // its weight. So the stationary points are the KKT points of that
+  // problem, with the multipliers lambda_j in place of W e. At `pose`:
+  // g_o = dF_o, G = [de_j], e_j, the multipliers from g_o + G lambda = 0
+  // (least squares), the Hessian of the Lagrangian H_L (plus de_j de_j^T at
+  // the floor's weight, which makes it positive definite exactly when H_L
+  // is on the constraints' tangent space), and the magnitudes of the terms
+  // of g_o and of e_j (for relative tests).
+  struct Constrained {
+    Eigen::Vector3d g_other = Eigen::Vector3d::Zero();
+    Eigen::Vector3d g_scale = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();  // H_L + floor's de de^T
+    Eigen::Matrix3d H_L = Eigen::Matrix3d::Zero();
+    Eigen::MatrixXd G;
+    Eigen::VectorXd e, e_scale, lambda;
+  };
+  Constrained Linearize(const Pose2& pose) const {
+    const Eigen::Matrix2d C = pose.rotation();
+    Eigen::Matrix2d JC;
+    JC << -C(1, 0), -C(1, 1), C(0, 0), C(0, 1);
+    const Eigen::Vector2d p = pose.translation();
+    Constrained out;
+    const Eigen::Index k_count = static_cast<Eigen::Index>(
+        std::count(precise_.begin(), precise_.end(), true));
+    out.G.resize(3, k_count);
+    out.e.resize(k_count);
+    out.e_scale.resize(k_count);
+    std::vector<Eigen::Matrix3d> d2e_precise;
+    for (size_t i = 0; i < measurements_.size(); ++i) {
+      const Eigen::Index k = static_cast<Eigen::Index>(i);
+      const RangeMeasurement& m = measurements_[i];
+      const Eigen::Vector2d Cv = C * m.v;
+      const Eigen::Vector2d w = p + Cv - m.u;
+      const Eigen::Vector2d JCv = JC * m.v;
+      const double e = w.squaredNorm() - z_sq_(k);
+      Eigen::Vector3d de;  // eq. (14)
+      de << 2.0 * w, 2.0 * w.dot(JCv);
+      Eigen::Matrix3d d2e = Eigen::Matrix3d::Zero();
+      d2e(0, 0) = d2e(1, 1) = 2.0;
+      d2e.block<2, 1>(0, 2) = 2.0 * JCv;
+      d2e.block<1, 2>(2, 0) = 2.0 * JCv.transpose();
+      d2e(2, 2) = 2.0 * (JCv.squaredNorm() - w.dot(Cv));
+      const double magnitude =
+          (p - m.u).squaredNorm() + Cv.squaredNorm() + std::abs(z_sq_(k));
+      if (precise_[i]) {
+        const Eigen::Index j = static_cast<Eigen::Index>(d2e_precise.size());
+        out.G.col(j) = de;
+        out.e(j) = e;
+        out.e_scale(j) = magnitude;
+        d2e_precise.push_back(d2e);
+        out.H += floor_weights_(k) * de * de.transpose();
+      } else {
+        out.g_other += weights_(k) * e * de;
+        out.g_scale += weights_(k) * (std::abs(e) + magnitude) * de.cwiseAbs();
+        out.H_L += weights_(k) * (de * de.transpose() + e * d2e);
+      }
+    }
+    out.lambda = out.G.completeOrthogonalDecomposition().solve(-out.g_other);
+    for (size_t j = 0; j < d2e_precise.size(); ++j) {
+      out.H_L += out.lambda(static_cast<Eigen::Index>(j)) * d2e_precise[j];
+    }
+    out.H += out.H_L;
+    return out;
+  }
+
+  // The relative KKT residual: the Lagrangian's gradient over the other
+  // ranges' terms, and each e_j over its terms.
+  static double KktResidual(const Constrained& c) {
+    const Eigen::Vector3d g = c.g_other + c.G * c.lambda;
+    double r = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      r = std::max(r, std::abs(g(k)) / std::max(c.g_scale(k), 1e-300));
+    }
+    for (Eigen::Index j = 0; j < c.e.size(); ++j) {
+      r = std::max(r, std::abs(c.e(j)) / std::max(c.e_scale(j), 1e-300));
+    }
+    return r;
+  }
+
+  // Newton steps on the KKT conditions, [H_L G; G^T 0] [dx; dl] =
+  // -[g_o + G lambda; e], with backtracking on the KKT residual; fills the
+  // point's cost (from the true weights), residual and curvature.
+  void RefineConstrained(int max_iterations,
+                         SdWlsStationaryPoint* point) const {
+    Constrained c = Linearize(point->pose);
+    double residual = KktResidual(c);
+    const Eigen::Index k_count = c.e.size();
+    for (int it = 0; it < max_iterations && residual > 1e-15; ++it) {
+      Eigen::MatrixXd K = Eigen::MatrixXd::Zero(3 + k_count, 3 + k_count);
+      Eigen::VectorXd rhs(3 + k_count);
+      K.topLeftCorner<3, 3>() = c.H_L;
+      K.topRightCorner(3, k_count) = c.G;
+      K.bottomLeftCorner(k_count, 3) = c.G.transpose();
+      rhs.head<3>() = -(c.g_other + c.G * c.lambda);
+      rhs.tail(k_count) = -c.e;
+      const Eigen::VectorXd step = K.fullPivLu().solve(rhs);
+      if (!step.allFinite()) break;
+      bool improved = false;
+      for (double fraction = 1.0; fraction > 0.1 && !improved;
+           fraction *= 0.5) {
+        Pose2 next = point->pose;
+        next.x += fraction * step(0);
+        next.y += fraction * step(1);
+        next.theta = WrapAngle(next.theta + fraction * step(2));
+        const Constrained next_c = Linearize(next);
+        const double next_residual = KktResidual(next_c);
+        if (next_residual < residual) {
+          point->pose = next;
+          residual = next_residual;
+          c = next_c;
+          improved = true;
+        }
+      }
+      if (!improved) break;
+    }
+    double cost = 0.0;
+    Eigen::Vector3d g;
+    Eigen::Matrix3d H;
+    Evaluate(point->pose, &cost, &g, &H);
+    point->cost = cost;
+    point->polynomial_residual = residual;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> curvature(
+        c.H, Eigen::EigenvaluesOnly);
+    point->is_minimum = curvature.eigenvalues()(0) > 0.0;
+  }
+
   // Newton steps on the residual form of (13); fills cost, residual and
   // curvature of `point`.
   void Refine(int max_iterations, SdWlsStationaryPoint* point) const {
+    if (!precise_.empty()) {
+      RefineConstrained(max_iterations, point);
+      return;
+    }
     double cost = 0.0;
     Eigen::Vector3d g;
     Eigen::Matrix3d H;
@@ -335,6 +484,9 @@ class ResidualModel {
   const internal::SquaredResidualCovariance& covariance_;
   Eigen::VectorXd z_sq_, weights_;
   bool full_ = false;
+  // Precise ranges (below the sigma floor) and the floor's weights.
+  std::vector<bool> precise_;
+  Eigen::VectorXd floor_weights_;
 };
 
 // Translation and scale that bring the data to unit spread (applied to u,
@@ -708,16 +860,19 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   if (!result.status.ok()) return result;
   Matrix8d M;
   bool sigma_floored = false;
+  double sigma_floor = 0.0;
   if (covariance.is_diagonal()) {
-    // A relative sigma floor for M only: weights spanning more than 1e6
-    // would leave the other rows below M's rounding (one sigma = 1e-12 among
-    // 0.05 spans 2.5e21). The residual polish below uses the true weights.
+    // The relative sigma floor (rangepose/core/sigma_floor.h) for M and the
+    // classification of stationary points only: weights spanning more than
+    // 1e6 would leave the other rows below M's rounding (one sigma = 1e-12
+    // among 0.05 spans 2.5e21). The residual polish below uses the true
+    // weights.
     std::vector<double> sigmas(static_cast<size_t>(n));
     for (Eigen::Index i = 0; i < n; ++i) sigmas[i] = normalized[i].sigma;
-    std::nth_element(sigmas.begin(), sigmas.begin() + n / 2, sigmas.end());
-    const double floor = kRelativeSigmaFloor * sigmas[n / 2];
-    if (*std::min_element(sigmas.begin(), sigmas.end()) < floor) {
+    const double floor = RelativeSigmaFloor(sigmas);
+    if (HasSigmaBelowFloor(sigmas)) {
       sigma_floored = true;
+      sigma_floor = floor;
       std::vector<RangeMeasurement> floored(normalized);
       for (RangeMeasurement& m : floored) m.sigma = std::max(m.sigma, floor);
       M = SdWlsDataMatrix(floored);
@@ -768,7 +923,8 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   if (options.root_set_hook_for_testing != nullptr) {
     options.root_set_hook_for_testing(&candidates);
   }
-  const ResidualModel model(normalized, variances, covariance);
+  ResidualModel model(normalized, variances, covariance);
+  if (sigma_floored) model.SetSigmaFloor(normalized, sigma_floor);
   for (SdWlsStationaryPoint& point : candidates) {
     model.Refine(options.max_polish_iterations, &point);
     if (!(point.polynomial_residual < options.stationary_tolerance)) continue;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <string>
 
 #include "loss.h"
@@ -47,7 +48,14 @@ Status AddFixedPositionRanges(const EstimationProblem& input, int n,
     problem->AddResidualBlock(cost, loss, blocks->relative);
     return Status::Ok();
   }
-  for (int i = 0; i < n; ++i) {
+  // Most precise first: the Householder QR of DENSE_QR and the SVD of the
+  // covariance then keep the information of the other ranges when the
+  // weights span many orders of magnitude (Powell & Reid's row ordering).
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&ms](int a, int b) { return ms[a].sigma < ms[b].sigma; });
+  for (int i : order) {
     ceres::CostFunction* cost = nullptr;
     const Status s = FixedPositionRangeResidual::Create(ms[i], &cost);
     if (!s.ok()) return MeasurementError(i, s);

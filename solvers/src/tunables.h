@@ -82,6 +82,11 @@ constexpr double kRejectedSigmaFactor = 1e3;
 // number (translation scaled by the ranges' RMS, so the three directions
 // are comparable).
 constexpr double kMinReciprocalCondition = 1e-10;
+// With ranges below the relative sigma floor (core/sigma_floor.h) Ceres'
+// covariance may have a reciprocal condition number down to 1e-14 over the
+// squared spread of sigmas below the floor, but not below this (its SVD's
+// singular values are then still 30 rounding units apart).
+constexpr double kMinPreciseReciprocalCondition = 1e-30;
 // Above this many measurements with odometry the covariance uses Ceres'
 // SPARSE_QR instead of a dense SVD of the Jacobian.
 constexpr size_t kMaxDenseCovariance = 20;

@@ -11,6 +11,7 @@
 
 #include "range_noise.h"
 #include "rangepose/core/format.h"
+#include "rangepose/core/sigma_floor.h"
 #include "tunables.h"
 
 namespace rangepose {
@@ -23,9 +24,15 @@ namespace {
 // relative pose's columns are multiplied by `relative_transform` first (the
 // information in other coordinates of the relative pose, formed without
 // cancellation).
+//
+// `sigma_floor` > 0 caps the weight of every range at 1 / sigma_floor^2
+// (rangepose/core/sigma_floor.h): a range row's derivative in the relative
+// translation is n^T with |n| = 1 / sigma (eq. 5), so the row is scaled by
+// min(1, 1 / (|n| sigma_floor)). Odometry rows do not touch the relative
+// pose and keep their weights.
 bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
                          const Eigen::Matrix3d& relative_transform,
-                         Eigen::Matrix3d* information) {
+                         double sigma_floor, Eigen::Matrix3d* information) {
   std::vector<double*> parameters = {const_cast<double*>(blocks.relative)};
   for (const auto& chain : blocks.chains) {
     for (const auto& b : chain) {
@@ -49,12 +56,21 @@ bool MarginalInformation(ceres::Problem* problem, const Blocks& blocks,
       if (crs.cols[k] < 3) {
         relative(crs.cols[k]) = crs.values[k];
         touches_relative = true;
-      } else {
-        entries.emplace_back(r, crs.cols[k], crs.values[k]);
+      }
+    }
+    double scale = 1.0;
+    const double translation_norm = relative.head<2>().norm();
+    if (touches_relative && sigma_floor > 0.0 &&
+        translation_norm * sigma_floor > 1.0) {
+      scale = 1.0 / (translation_norm * sigma_floor);
+    }
+    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) {
+      if (crs.cols[k] >= 3) {
+        entries.emplace_back(r, crs.cols[k], scale * crs.values[k]);
       }
     }
     if (touches_relative) {
-      relative = relative * relative_transform;
+      relative = scale * relative * relative_transform;
       for (int c = 0; c < 3; ++c) entries.emplace_back(r, c, relative(c));
     }
   }
@@ -100,8 +116,30 @@ Uncertainty ComputeUncertainty(const EstimationProblem& input,
   A_inverse(1, 2) = -Cv.x();
   Eigen::Matrix3d centred;  // information in x'
   bool covariance_from_ceres = false;
+  // Ranges far more precise than the others (rangepose/core/sigma_floor.h):
+  // the true information is then legitimately ill-conditioned (one
+  // direction known to the precise sigma), its inverse and J^T J lose the
+  // other directions to rounding, and the rank test below would call it
+  // unobservable. So the checks use the information with every range's
+  // weight capped at the floor's (rank deficient exactly when the true one
+  // is, as the weights are positive); the covariance keeps the true sigmas,
+  // from Ceres' SVD of the Jacobian itself (rows sorted most precise first,
+  // refinement_problem.cc), allowed the weights' extra spread in its
+  // reciprocal condition number.
+  const std::vector<double> sigmas = RangeSigmas(input);
+  const bool precise_ranges =
+      !input.range_covariance.has_value() && HasSigmaBelowFloor(sigmas);
+  const double sigma_floor = precise_ranges ? RelativeSigmaFloor(sigmas) : 0.0;
   if (options.compute_covariance) {
     ceres::Covariance::Options covariance_options;
+    if (precise_ranges) {
+      const double spread =
+          sigma_floor / *std::min_element(sigmas.begin(), sigmas.end());
+      covariance_options.min_reciprocal_condition_number =
+          std::max(covariance_options.min_reciprocal_condition_number /
+                       (spread * spread),
+                   tunables::kMinPreciseReciprocalCondition);
+    }
     covariance_options.algorithm_type =
         input.odometry.has_value() &&
                 input.measurements.size() > tunables::kMaxDenseCovariance
@@ -119,7 +157,9 @@ Uncertainty ComputeUncertainty(const EstimationProblem& input,
       u.covariance = 0.5 * (u.covariance + u.covariance.transpose());
       const Eigen::Matrix3d P = A * u.covariance * A.transpose();
       Eigen::LDLT<Eigen::Matrix3d> ldlt(P);
-      if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+      if (precise_ranges) {
+        covariance_from_ceres = u.covariance.allFinite();
+      } else if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
         centred = ldlt.solve(Eigen::Matrix3d::Identity());
         centred = 0.5 * (centred + centred.transpose());
         covariance_from_ceres = u.have_information = centred.allFinite();
@@ -130,14 +170,18 @@ Uncertainty ComputeUncertainty(const EstimationProblem& input,
   // in x) from the sparse Jacobian in x'.
   if (!u.have_information) {
     u.have_information =
-        MarginalInformation(problem, blocks, A_inverse, &centred);
+        MarginalInformation(problem, blocks, A_inverse, sigma_floor, &centred);
   }
   bool covariance_failed = false;
   if (u.have_information) {
     u.information = A.transpose() * centred * A;
     if (options.compute_covariance && !covariance_from_ceres) {
+      // Never the floored information's inverse: with precise ranges and no
+      // covariance from Ceres there is none.
+      covariance_failed = precise_ranges;
       Eigen::LDLT<Eigen::Matrix3d> ldlt(centred);
-      covariance_failed = !(ldlt.info() == Eigen::Success && ldlt.isPositive());
+      covariance_failed = covariance_failed ||
+                          !(ldlt.info() == Eigen::Success && ldlt.isPositive());
       if (!covariance_failed) {
         u.covariance = A_inverse * ldlt.solve(Eigen::Matrix3d::Identity()) *
                        A_inverse.transpose();

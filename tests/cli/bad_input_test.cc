@@ -11,17 +11,15 @@
 //   - valid input that does not determine the pose (kUnobservable).
 // Nothing may crash, hang or allocate without bound: every case has a hang
 // guard, and the 1e6-measurement case checks the peak memory.
-// RANGEPOSE_BAD_INPUT_PRINT=1 prints every case's status and message.
-//
-// Cases marked `needs_estimator_fix` (comments "NEEDS-ESTIMATOR-FIX:") fail
-// in rangepose::Estimate (solvers/), not in the input layer. The main table
-// only checks that they do not crash or give a wrong confident answer;
-// DISABLED_NeedsEstimatorFix checks them strictly.
+// RANGEPOSE_BAD_INPUT_PRINT=1 prints every case's status and message;
+// RANGEPOSE_BAD_INPUT_DUMP=DIR also writes each valid case's input to
+// DIR/<n>.json (to run the CLI on: build/bin/rangepose --input=DIR/0.json).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -249,8 +247,13 @@ struct Case {
   Eigen::Vector2d anchor = Eigen::Vector2d::Zero();
   double tol_xy = 1e-6;
   double tol_theta = 1e-7;
-  // NEEDS-ESTIMATOR-FIX: the estimator gets this wrong today.
-  bool needs_estimator_fix = false;
+  // kAnswer: the ranges' weights span more than a double's precision (one
+  // sigma = 1e-12 among 0.05), so the covariance is checked against the
+  // inverse of J^T W J computed here by an SVD of the whitened Jacobian at
+  // the truth, and it is positive semidefinite only to rounding (its
+  // smallest eigenvalue, the precise range's 1e-25 m^2, is below the 3 x 3
+  // matrix's rounding of 1e-19).
+  bool precise_range = false;
 };
 
 Case Error(const std::string& name, const std::string& input,
@@ -954,18 +957,11 @@ void AddValidExtremes(std::vector<Case>* cases) {
     cases->push_back(Answer("one sigma = 1e-4, the others 0.05", inst));
     inst.doc["measurements"][3]["sigma"] = 1e-12;
     Case c = Answer("one sigma = 1e-12, the others 0.05", inst);
-    // NEEDS-ESTIMATOR-FIX: kUnobservable ("the information matrix leaves a
-    // combination of translation and rotation undetermined"), although the
-    // other 7 ranges determine the pose, and the pose it reports is wrong
-    // (0.34 m, 0.024 rad off; cost (5) 81 where the truth has ~1e-7). Seen
-    // 2026-12-14 02:20: SD-WLS fails on it (its weights 1 / (4 z^2 sigma^2)
-    // span 2.5e21), the heading_grid fallback starts the refinement in a
-    // wrong basin, although the outlier_rejection stage had found the truth;
-    // then the information matrix (condition ~(0.05 / 1e-12)^2 = 2.5e21) is
-    // refused by ceres::Covariance (DENSE_SVD, reciprocal condition < 1e-14)
-    // and by the estimator's kMinReciprocalCondition = 1e-10, both ratios
-    // of eigenvalues that one precise range makes tiny.
-    c.needs_estimator_fix = true;
+    // Weights spanning 2.5e21: the SD-WLS data matrix, the classification
+    // of its stationary points and the observability check use the relative
+    // sigma floor (core/sigma_floor.h); the refinement and the covariance
+    // keep the true sigmas (docs/pipeline.md, "Precise ranges").
+    c.precise_range = true;
     cases->push_back(c);
   }
   {
@@ -1092,9 +1088,45 @@ void ExpectAnswer(const Case& c, const Outcome& out) {
   ASSERT_TRUE(out.result.has_covariance);
   const Eigen::Matrix3d& cov = out.result.covariance;
   EXPECT_TRUE(cov.allFinite());
-  EXPECT_GT(
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues()(0), 0.0)
-      << cov;
+  const Eigen::Vector3d eigenvalues =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues();
+  if (!c.precise_range) {
+    EXPECT_GT(eigenvalues(0), 0.0) << cov;
+    return;
+  }
+  // (J^T W J)^-1 at the truth from an SVD of the whitened Jacobian (eq. 5:
+  // dr/dp = n^T, dr/dtheta = n^T J C v, n = w / (|w| sigma)).
+  const json doc_in = json::parse(c.input);
+  const json& ms = doc_in["measurements"];
+  Eigen::MatrixXd J(ms.size(), 3);
+  Eigen::Index precise = 0;
+  for (size_t i = 0; i < ms.size(); ++i) {
+    const Eigen::Vector2d u(ms[i]["u"][0].get<double>(),
+                            ms[i]["u"][1].get<double>());
+    const Eigen::Vector2d v(ms[i]["v"][0].get<double>(),
+                            ms[i]["v"][1].get<double>());
+    const double sigma = ms[i]["sigma"].get<double>();
+    if (sigma < ms[precise]["sigma"].get<double>()) precise = i;
+    const Eigen::Vector2d Cv = c.truth.rotation() * v;
+    const Eigen::Vector2d w = c.truth.translation() + Cv - u;
+    const Eigen::Vector2d n = w / (w.norm() * sigma);
+    J.row(i) << n.x(), n.y(), n.y() * Cv.x() - n.x() * Cv.y();
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(
+      J, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::Matrix3d expected =
+      svd.matrixV() *
+      svd.singularValues().cwiseAbs2().cwiseInverse().asDiagonal() *
+      svd.matrixV().transpose();
+  EXPECT_LT((cov - expected).norm(), 1e-4 * expected.norm())
+      << cov << "\nexpected\n"
+      << expected;
+  // Positive semidefinite to rounding, and the precise range's direction
+  // known to about its sigma: with the floor's weights instead its variance
+  // would be (5e-5)^2 / |g|^2, about 1e-6 of the largest.
+  EXPECT_GT(eigenvalues(0), -1e-14 * eigenvalues(2)) << cov;
+  const Eigen::Vector3d g = J.row(precise).transpose().normalized();
+  EXPECT_LT(std::abs(g.dot(cov * g)), 1e-12 * eigenvalues(2)) << cov;
 }
 
 void RunCase(const Case& c) {
@@ -1106,23 +1138,6 @@ void RunCase(const Case& c) {
   }
   // A hang guard, not a speed check (ctest's timeout would also catch it).
   EXPECT_LT(seconds, 60.0) << "took " << seconds << " s";
-  if (c.needs_estimator_fix) {
-    // Until the estimator is fixed: never a crash, never a wrong confident
-    // answer; a clean refusal is tolerated.
-    ASSERT_TRUE(out.parsed) << out.status.ToString();
-    if (out.status.ok()) {
-      ExpectPose(c, out.result.pose);
-    } else {
-      // kUnobservable, kAmbiguous or kSolverFailure; never a bad-input
-      // verdict on valid input, nor an internal error (e.g. a non-finite
-      // number in the report).
-      EXPECT_NE(out.status.code(), StatusCode::kInvalidArgument)
-          << out.status.ToString();
-      EXPECT_NE(out.status.code(), StatusCode::kInternal)
-          << out.status.ToString();
-    }
-    return;
-  }
   switch (c.expect) {
     case Expect::kError:
       ASSERT_EQ(out.status.code(), StatusCode::kInvalidArgument)
@@ -1146,41 +1161,22 @@ void RunCase(const Case& c) {
 
 TEST(BadInput, EveryCase) {
   const std::vector<Case> cases = AllCases();
-  int errors = 0, answers = 0, flagged = 0;
+  const char* dump = std::getenv("RANGEPOSE_BAD_INPUT_DUMP");
+  int errors = 0, answers = 0, dumped = 0;
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
-    RunCase(c);
-    errors += c.expect == Expect::kError;
-    answers += c.expect == Expect::kAnswer;
-    flagged += c.needs_estimator_fix;
-  }
-  std::printf(
-      "[ bad input ] %zu cases: %d errors, %d answers (%d flagged "
-      "NEEDS-ESTIMATOR-FIX)\n",
-      cases.size(), errors, answers, flagged);
-}
-
-// NEEDS-ESTIMATOR-FIX: the cases the estimator gets wrong today, checked
-// strictly (see "one sigma = 1e-12" in AddValidExtremes). Reproducer:
-//   build/bin/bad_input_test --gtest_also_run_disabled_tests
-//       --gtest_filter='*NeedsEstimatorFix*'
-// With RANGEPOSE_BAD_INPUT_DUMP=DIR it also writes each input to
-// DIR/<n>.json, to run the CLI on (build/bin/rangepose --input=DIR/0.json).
-TEST(BadInput, DISABLED_NeedsEstimatorFix) {
-  const char* dump = std::getenv("RANGEPOSE_BAD_INPUT_DUMP");
-  int k = 0;
-  for (Case c : AllCases()) {
-    if (!c.needs_estimator_fix) continue;
-    SCOPED_TRACE(c.name);
-    if (dump != nullptr) {
+    if (dump != nullptr && c.expect != Expect::kError) {
       const std::string path =
-          std::string(dump) + "/" + std::to_string(k++) + ".json";
+          std::string(dump) + "/" + std::to_string(dumped++) + ".json";
       std::ofstream(path, std::ios::binary) << c.input;
       std::printf("%s: %s\n", path.c_str(), c.name.c_str());
     }
-    c.needs_estimator_fix = false;
     RunCase(c);
+    errors += c.expect == Expect::kError;
+    answers += c.expect == Expect::kAnswer;
   }
+  std::printf("[ bad input ] %zu cases: %d errors, %d answers\n", cases.size(),
+              errors, answers);
 }
 
 // The library entry point sees values JSON cannot carry (NaN, Inf): the

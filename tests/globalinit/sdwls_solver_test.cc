@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -716,6 +717,86 @@ TEST(SelfCheckTest, OnePreciseRangeAmongOrdinaryOnes) {
             .norm();
     EXPECT_NEAR(d3, inst.measurements[3].range, 1e-9) << "seed " << seed;
   }
+}
+
+// The same instances: is_minimum of every stationary point against finite
+// differences of (13) on the precise range's constraint surface. In the
+// limit of its infinite weight a point is a minimum exactly when the other
+// ranges' cost, restricted to the surface e_3 = 0, has a positive definite
+// Hessian (its own Hessian, 1e21 times larger along e_3's gradient, is all
+// rounding in the other directions).
+TEST(SelfCheckTest, PreciseRangeClassifiesMinimaOnItsConstraint) {
+  int checked = 0, minima = 0;
+  for (int seed = 0; seed < 10; ++seed) {
+    InstanceOptions opt;
+    opt.num_measurements = 8;
+    Instance inst = GenerateInstance(opt, 920000 + seed);
+    const std::vector<RangeMeasurement>& ms = inst.measurements;
+    inst.measurements[3].sigma = 1e-12;
+    inst.measurements[3].range = inst.true_distances(3);
+    const SdWlsResult r = SolveSdWls(ms);
+    ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+    // e_i = |p + C v_i - u_i|^2 - (z_i^2 - sigma_i^2) (eq. 21) and its
+    // gradient; (13) weighs it by 1 / (4 z^2 sigma^2 + 2 sigma^4) (eq. 22).
+    auto error = [&ms](int i, const Eigen::Vector3d& x, Eigen::Vector3d* g) {
+      const Pose2 pose{x(0), x(1), x(2)};
+      const Eigen::Vector2d Cv = pose.rotation() * ms[i].v;
+      const Eigen::Vector2d w = pose.translation() + Cv - ms[i].u;
+      if (g != nullptr) *g << 2 * w, 2 * (w.y() * Cv.x() - w.x() * Cv.y());
+      const double z = ms[i].range, s = ms[i].sigma;
+      return w.squaredNorm() - (z * z - s * s);
+    };
+    auto others = [&](const Eigen::Vector3d& x) {
+      double cost = 0.0;
+      for (int i = 0; i < 8; ++i) {
+        if (i == 3) continue;
+        const double z = ms[i].range, s = ms[i].sigma;
+        const double e = error(i, x, nullptr);
+        cost += 0.5 * e * e / (4 * z * z * s * s + 2 * s * s * s * s);
+      }
+      return cost;
+    };
+    auto project = [&](Eigen::Vector3d x) {
+      for (int it = 0; it < 6; ++it) {
+        Eigen::Vector3d g;
+        const double e = error(3, x, &g);
+        x -= g * (e / g.squaredNorm());
+      }
+      return x;
+    };
+    for (const SdWlsStationaryPoint& sp : r.stationary_points) {
+      const Eigen::Vector3d x0 =
+          project(Eigen::Vector3d(sp.pose.x, sp.pose.y, sp.pose.theta));
+      Eigen::Vector3d g;
+      error(3, x0, &g);
+      // An orthonormal basis (t1, t2) of the tangent plane.
+      Eigen::Matrix3d basis = Eigen::Matrix3d::Identity();
+      basis.col(0) = g.normalized();
+      const Eigen::Matrix3d Q = basis.householderQr().householderQ();
+      const Eigen::Vector3d t1 = Q.col(1), t2 = Q.col(2);
+      const double h = 1e-4;
+      auto f = [&](double a, double b) {
+        return others(project(x0 + h * (a * t1 + b * t2)));
+      };
+      Eigen::Matrix2d H;
+      H(0, 0) = f(1, 0) - 2 * f(0, 0) + f(-1, 0);
+      H(1, 1) = f(0, 1) - 2 * f(0, 0) + f(0, -1);
+      H(0, 1) = H(1, 0) = (f(1, 1) - f(1, -1) - f(-1, 1) + f(-1, -1)) / 4;
+      const Eigen::Vector2d eig =
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(H / (h * h))
+              .eigenvalues();
+      if (std::abs(eig(0)) < 1e-3 * std::abs(eig(1))) continue;  // too flat
+      ++checked;
+      minima += eig(0) > 0.0;
+      EXPECT_EQ(sp.is_minimum, eig(0) > 0.0)
+          << "seed " << seed << " at " << Describe(sp.pose) << ", cost "
+          << sp.cost << ": constrained Hessian eigenvalues " << eig.transpose();
+    }
+    EXPECT_TRUE(r.stationary_points.front().is_minimum) << "seed " << seed;
+  }
+  std::printf("[ precise range ] %d stationary points classified, %d minima\n",
+              checked, minima);
+  EXPECT_GE(checked, 20);
 }
 
 }  // namespace
