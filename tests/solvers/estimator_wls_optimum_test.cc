@@ -24,6 +24,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -475,6 +476,110 @@ void RunBatch(const char* name, bool full, int full_count, uint64_t first_seed,
   // The reference is strong enough to be meaningful: it reaches Estimate's
   // optimum (or a lower one) nearly always.
   EXPECT_LE(tally.estimate_lower, count / 100);
+}
+
+// Far field (issue 17, item 6): robots spread over +-M = 10 m in their own
+// frames, D = ratio x M apart, clean ranges (sigma 0.05 m), N = 8..20, with
+// the default options (outlier stage on, final readmission). Every instance
+// must reach the brute-force optimum of (5) over all the ranges, and the
+// final inlier flags may mark at most 1% of all ranges as outliers.
+Instance FarFieldInstance(double ratio, int n, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  constexpr double kHalfWidth = 10.0;
+  const double sigma = 0.05;
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI);
+  std::uniform_real_distribution<double> box(-kHalfWidth, kHalfWidth);
+  std::normal_distribution<double> normal(0.0, sigma);
+  Instance inst;
+  const double bearing = angle(rng), theta = angle(rng);
+  const double distance = ratio * kHalfWidth;
+  inst.truth =
+      Pose2{distance * std::cos(bearing), distance * std::sin(bearing), theta};
+  inst.measurements.resize(n);
+  inst.true_distances.resize(n);
+  for (int i = 0; i < n; ++i) {
+    RangeMeasurement& m = inst.measurements[i];
+    m.u = Eigen::Vector2d(box(rng), box(rng));
+    m.v = Eigen::Vector2d(box(rng), box(rng));
+    m.sigma = sigma;
+    inst.true_distances(i) = (inst.truth.Transform(m.v) - m.u).norm();
+    m.range = inst.true_distances(i) + normal(rng);
+  }
+  return inst;
+}
+
+struct FarFieldTally {
+  int instances = 0, ranges = 0, rejected = 0, errors = 0, missed = 0;
+  double worst_gap = 0.0;
+};
+
+void CheckFarField(const Instance& inst, double ratio, uint64_t seed,
+                   FarFieldTally* tally) {
+  ++tally->instances;
+  EstimationProblem problem;
+  problem.measurements = inst.measurements;
+  const EstimateResult r = Estimate(problem, EstimatorOptions());
+  const int n = static_cast<int>(inst.measurements.size());
+  tally->ranges += n;
+  if (!r.status.ok() && r.status.code() != StatusCode::kAmbiguous) {
+    ++tally->errors;
+    ADD_FAILURE() << "D/M " << ratio << " seed " << seed << " N " << n << ": "
+                  << r.status.ToString();
+    return;
+  }
+  for (const EstimateRange& range : r.ranges) tally->rejected += !range.inlier;
+  const WlsReference ref(inst.measurements, nullptr);
+  const double cost = ref.Cost(r.pose);
+  const BruteForceResult bf = BruteForce(ref, inst.truth);
+  const double gap = (cost - bf.cost) / (bf.cost + kCostFloor);
+  tally->worst_gap = std::max(tally->worst_gap, gap);
+  if (cost - bf.cost > kTightTolerance * bf.cost + kCostFloor) {
+    ++tally->missed;
+    ADD_FAILURE() << "D/M " << ratio << " seed " << seed << " N " << n
+                  << ": Estimate " << Describe(r.pose) << " cost (5) " << cost
+                  << " (" << r.outliers.size()
+                  << " ranges rejected), brute force " << Describe(bf.pose)
+                  << " cost " << bf.cost;
+  }
+}
+
+// `per_ratio` instances at each D / M; prints one line per ratio.
+void RunFarFieldSweep(const std::vector<double>& ratios, int per_ratio) {
+  FarFieldTally total;
+  for (double ratio : ratios) {
+    FarFieldTally tally;
+    for (int k = 0; k < per_ratio; ++k) {
+      const uint64_t seed = 700000 + 1000 * static_cast<uint64_t>(ratio) + k;
+      const int n = 8 + static_cast<int>(seed % 13);  // 8..20
+      CheckFarField(FarFieldInstance(ratio, n, seed), ratio, seed, &tally);
+    }
+    std::printf(
+        "[ far field ] D/M %6.0f: %d instances, %d ranges, %d rejected "
+        "(%.2f%%), %d misses of the optimum of (5), %d errors, worst gap "
+        "%.3g\n",
+        ratio, tally.instances, tally.ranges, tally.rejected,
+        100.0 * tally.rejected / std::max(tally.ranges, 1), tally.missed,
+        tally.errors, tally.worst_gap);
+    total.ranges += tally.ranges;
+    total.rejected += tally.rejected;
+  }
+  EXPECT_LE(total.rejected, 0.01 * total.ranges)
+      << total.rejected << " of " << total.ranges << " clean ranges rejected";
+}
+
+TEST(EstimatorWlsOptimumTest, FarFieldPipeline) {
+  RunFarFieldSweep({100.0, 300.0, 1000.0}, testing::ScaledTrialCount(20, 5));
+}
+
+// The larger sweep (opt-in): RANGEPOSE_FAR_FIELD_INSTANCES=200 runs that
+// many instances per D / M from 100 to 1000.
+TEST(EstimatorWlsOptimumTest, FarFieldPipelineLargeSweep) {
+  const char* text = std::getenv("RANGEPOSE_FAR_FIELD_INSTANCES");
+  if (text == nullptr) {
+    GTEST_SKIP() << "set RANGEPOSE_FAR_FIELD_INSTANCES=N to run";
+  }
+  RunFarFieldSweep({100.0, 200.0, 300.0, 500.0, 1000.0},
+                   std::max(1, std::atoi(text)));
 }
 
 // Range noise up to 0.3 m (sigma_i <= 3 x 0.1 m) on 1-2 m ranges: Estimate
