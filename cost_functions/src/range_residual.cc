@@ -1,5 +1,7 @@
 #include "rangepose/cost_functions/range_residual.h"
 
+#include <ceres/autodiff_cost_function.h>
+
 #include "check.h"
 #include "rangepose/core/range_model.h"
 
@@ -54,6 +56,18 @@ bool RangeResidual::Evaluate(double const* const* parameters, double* residuals,
     jacobians[2][2] = 0.0;
   }
   return true;
+}
+
+ceres::CostFunction* CreateAntennaRangeResidual(double range, double sigma,
+                                                const Eigen::Vector2d& a1,
+                                                const Eigen::Vector2d& a2) {
+  if (!internal::CheckRange("range", range).ok() ||
+      !internal::CheckSigma("sigma", sigma).ok() || !a1.allFinite() ||
+      !a2.allFinite()) {
+    return nullptr;
+  }
+  return new ceres::AutoDiffCostFunction<AntennaRangeFunctor, 1, 3, 3, 3>(
+      new AntennaRangeFunctor(range, sigma, a1, a2));
 }
 
 Status FixedPositionRangeResidual::Create(const RangeMeasurement& measurement,

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 
+#include "input_checks.h"
 #include "rangepose/core/range_model.h"
 #include "rangepose/cost_functions/odometry_residual.h"
 #include "rangepose/cost_functions/range_residual.h"
@@ -73,15 +74,31 @@ void SmoothOdometryChains(const EstimationProblem& problem,
     predicted[k] = x;
     predicted_cov[k] = P;
     // Range update: z = |p + C v - u| (the range model unwhitened), with
-    // dz/du = -n^T, dz/dv = n^T C, n = w / |w|.
+    // dz/du = -n^T, dz/dv = n^T C, n = w / |w|. With lever arms u = t1 +
+    // C(theta1) a1, v = t2 + C(theta2) a2, so du/dtheta1 = J C(theta1) a1
+    // and dv/dtheta2 = J C(theta2) a2.
     const RangeMeasurement& m = problem.measurements[k];
-    const RangeResidualTerms t =
-        EvaluateRangeResidual(relative.x, relative.y, cos_relative,
-                              sin_relative, x(0), x(1), x(3), x(4), m.range,
-                              /*inv_sigma=*/1.0);
+    const Eigen::Vector2d a1 = OdometryAntenna(odo, 0, k);
+    const Eigen::Vector2d a2 = OdometryAntenna(odo, 1, k);
+    const bool lever = !a1.isZero(0.0) || !a2.isZero(0.0);
+    Eigen::Vector2d u(x(0), x(1)), v(x(3), x(4));
+    Eigen::Vector2d l1 = Eigen::Vector2d::Zero(), l2 = Eigen::Vector2d::Zero();
+    if (lever) {
+      l1 = PoseOf(x, 0).rotation() * a1;
+      l2 = PoseOf(x, 1).rotation() * a2;
+      u += l1;
+      v += l2;
+    }
+    const RangeResidualTerms t = EvaluateRangeResidual(
+        relative.x, relative.y, cos_relative, sin_relative, u.x(), u.y(), v.x(),
+        v.y(), m.range, /*inv_sigma=*/1.0);
     if (t.distance > 1e-9 && variances[k] > 0.0) {
       Eigen::Matrix<double, 1, 6> H;
       H << -t.nx, -t.ny, 0.0, t.DVx(), t.DVy(), 0.0;
+      if (lever) {
+        H(2) = t.nx * l1.y() - t.ny * l1.x();         // -n^T J l1
+        H(5) = -t.DVx() * l2.y() + t.DVy() * l2.x();  // n^T C J l2
+      }
       const Vector6d PH = P * H.transpose();
       const double S = H.dot(PH.transpose()) + variances[k];
       const Vector6d K = PH / S;
@@ -149,9 +166,17 @@ class ChainObjective {
     const int n = static_cast<int>(problem.measurements.size());
     loss_ = loss;
     for (int k = 0; k < n; ++k) {
+      const Eigen::Vector2d a1 = OdometryAntenna(odo, 0, k);
+      const Eigen::Vector2d a2 = OdometryAntenna(odo, 1, k);
       ranges_.emplace_back(
           RangeResidual::Create(problem.measurements[k].range, sigmas[k]));
       if (!ranges_.back()) return false;
+      if (!a1.isZero(0.0) || !a2.isZero(0.0)) {
+        // The lever arms rotate with the pose blocks (range_residual.h).
+        ranges_.back().reset(CreateAntennaRangeResidual(
+            problem.measurements[k].range, sigmas[k], a1, a2));
+        if (!ranges_.back()) return false;
+      }
     }
     for (int r = 0; r < 2; ++r) {
       const std::vector<Pose2>& poses = odo.chains[r].poses;

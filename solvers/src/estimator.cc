@@ -134,8 +134,10 @@ std::vector<int> StillRejected(const EstimationProblem& input,
     const RangeMeasurement& m = input.measurements[i];
     Eigen::Vector2d u = m.u, v = m.v;
     if (result.refined_chains) {
-      u = (*result.refined_chains)[0][i].translation();
-      v = (*result.refined_chains)[1][i].translation();
+      u = internal::AntennaPosition(*input.odometry, 0, i,
+                                    (*result.refined_chains)[0][i]);
+      v = internal::AntennaPosition(*input.odometry, 1, i,
+                                    (*result.refined_chains)[1][i]);
     }
     const RangeResidualTerms t = EvaluateRangeResidual(
         relative, u.x(), u.y(), v.x(), v.y(), m.range, 1.0 / sigmas[i]);
@@ -196,8 +198,10 @@ void DescribeRanges(const EstimationProblem& input, EstimateResult* result) {
     const RangeMeasurement& m = input.measurements[i];
     Eigen::Vector2d u = m.u, v = m.v;
     if (result->refined_chains) {
-      u = (*result->refined_chains)[0][i].translation();
-      v = (*result->refined_chains)[1][i].translation();
+      u = internal::AntennaPosition(*input.odometry, 0, i,
+                                    (*result->refined_chains)[0][i]);
+      v = internal::AntennaPosition(*input.odometry, 1, i,
+                                    (*result->refined_chains)[1][i]);
     }
     result->ranges[i].whitened_residual =
         EvaluateRangeResidual(relative, u.x(), u.y(), v.x(), v.y(), m.range,

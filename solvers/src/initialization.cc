@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "heading_grid.h"
+#include "input_checks.h"
 #include "rangepose/globalinit/linear_five_distance.h"
 #include "rangepose/globalinit/odometry.h"
 #include "stopwatch.h"
@@ -107,6 +108,38 @@ bool SecondPass(const EstimationProblem& problem,
                 const EstimatorOptions& options, const Pose2& pose,
                 EstimateStage* stage) {
   const Stopwatch clock;
+  if (HasAntennas(*problem.odometry)) {
+    // The antennas' position covariances, A P A^T with A_i = [I, J C a_i]
+    // per pose (a heading error dtheta moves the antenna by J C a dtheta),
+    // in the dense form of R'_eff: O(N^3), fine for the short chains the
+    // team's pairs give (ValidateInput refuses a range_covariance here).
+    OdometryPositionCovariance positions;
+    for (int robot = 0; robot < 2; ++robot) {
+      const OdometryChain& chain = problem.odometry->chains[robot];
+      Eigen::MatrixXd P;
+      if (!PropagateOdometryCovariance(chain.poses, chain.increment_covariances,
+                                       &P, nullptr)
+               .ok()) {
+        return false;
+      }
+      const Eigen::Index n = static_cast<Eigen::Index>(chain.poses.size());
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * n, 3 * n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const Eigen::Vector2d l =
+            chain.poses[i].rotation() *
+            OdometryAntenna(*problem.odometry, robot, static_cast<size_t>(i));
+        A.block<2, 2>(2 * i, 3 * i).setIdentity();
+        A.block<2, 1>(2 * i, 3 * i + 2) = Eigen::Vector2d(-l.y(), l.x());
+      }
+      (robot == 0 ? positions.robot1 : positions.robot2) =
+          A * P * A.transpose();
+    }
+    const SdWlsResult r = SolveSdWlsSecondPass(problem.measurements, nullptr,
+                                               positions, pose, options.sdwls);
+    if (!r.status.ok()) return false;
+    *stage = SdWlsStage("sdwls_relinearized", r, clock.Seconds());
+    return true;
+  }
   const SdWlsResult r = SolveSdWlsSecondPass(
       problem.measurements,
       problem.range_covariance.has_value() ? &*problem.range_covariance

@@ -26,7 +26,28 @@ Status ValidateOdometry(const EstimationProblem& problem) {
         std::to_string(odometry.chains[1].poses.size()) + " for " +
         std::to_string(n) + " measurements)");
   }
-  // u, v come from the poses: left zero, or equal to them.
+  for (int robot = 0; robot < 2; ++robot) {
+    const std::vector<Eigen::Vector2d>& antennas = odometry.antennas[robot];
+    const std::string name = "odometry.antennas[" + std::to_string(robot) + "]";
+    if (!antennas.empty() && antennas.size() != n) {
+      return Status::InvalidArgument(
+          name + ": give one lever arm per measurement (got " +
+          std::to_string(antennas.size()) + " for " + std::to_string(n) +
+          " measurements) or none");
+    }
+    for (size_t i = 0; i < antennas.size(); ++i) {
+      if (!antennas[i].allFinite()) {
+        return Status::InvalidArgument(name + "[" + std::to_string(i) +
+                                       "] is not finite (m, body frame)");
+      }
+    }
+  }
+  if (HasAntennas(odometry) && problem.range_covariance.has_value()) {
+    return Status::InvalidArgument(
+        "odometry.antennas with a range_covariance is not supported; give "
+        "independent ranges (sigmas) with lever arms");
+  }
+  // u, v come from the poses (and antennas): left zero, or equal to them.
   for (size_t i = 0; i < n; ++i) {
     const RangeMeasurement& m = problem.measurements[i];
     const double tol =
@@ -34,13 +55,15 @@ Status ValidateOdometry(const EstimationProblem& problem) {
     for (int robot = 0; robot < 2; ++robot) {
       const Eigen::Vector2d& given = robot == 0 ? m.u : m.v;
       if (!given.isZero(0.0) &&
-          (odometry.chains[robot].poses[i].translation() - given).norm() >
-              tol) {
+          (AntennaPosition(odometry, robot, i,
+                           odometry.chains[robot].poses[i]) -
+           given)
+                  .norm() > tol) {
         return Status::InvalidArgument(
             "measurements[" + std::to_string(i) + "]." +
             (robot == 0 ? "u" : "v") +
-            ": with odometry the positions are the odometry poses'; leave "
-            "u and v zero or equal to them");
+            ": with odometry the positions are the odometry poses' (or "
+            "their antennas'); leave u and v zero or equal to them");
       }
     }
   }
@@ -170,12 +193,34 @@ EstimationProblem WithOdometryPositions(const EstimationProblem& problem) {
   EstimationProblem filled = problem;
   if (!problem.odometry) return filled;
   for (size_t i = 0; i < filled.measurements.size(); ++i) {
-    filled.measurements[i].u =
-        problem.odometry->chains[0].poses[i].translation();
-    filled.measurements[i].v =
-        problem.odometry->chains[1].poses[i].translation();
+    filled.measurements[i].u = AntennaPosition(
+        *problem.odometry, 0, i, problem.odometry->chains[0].poses[i]);
+    filled.measurements[i].v = AntennaPosition(
+        *problem.odometry, 1, i, problem.odometry->chains[1].poses[i]);
   }
   return filled;
+}
+
+Eigen::Vector2d OdometryAntenna(const OdometryData& odometry, int robot,
+                                size_t i) {
+  const std::vector<Eigen::Vector2d>& antennas = odometry.antennas[robot];
+  return i < antennas.size() ? antennas[i] : Eigen::Vector2d::Zero();
+}
+
+bool HasAntennas(const OdometryData& odometry) {
+  for (const std::vector<Eigen::Vector2d>& antennas : odometry.antennas) {
+    for (const Eigen::Vector2d& a : antennas) {
+      if (!a.isZero(0.0)) return true;
+    }
+  }
+  return false;
+}
+
+Eigen::Vector2d AntennaPosition(const OdometryData& odometry, int robot,
+                                size_t i, const Pose2& pose) {
+  const Eigen::Vector2d a = OdometryAntenna(odometry, robot, i);
+  if (a.isZero(0.0)) return pose.translation();
+  return pose.Transform(a);
 }
 
 }  // namespace internal

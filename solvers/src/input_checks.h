@@ -20,9 +20,24 @@ namespace internal {
 Status ValidateInput(const EstimationProblem& problem,
                      const EstimatorOptions& options);
 
-// A copy with u, v set to the odometry poses' positions (a plain copy
-// without odometry). Call after ValidateInput.
+// A copy with u, v set to the odometry poses' positions, or their antennas'
+// (OdometryData::antennas) (a plain copy without odometry). Call after
+// ValidateInput.
 EstimationProblem WithOdometryPositions(const EstimationProblem& problem);
+
+// The lever arm of robot `robot`'s antenna at measurement i (zero when
+// OdometryData::antennas[robot] is empty).
+Eigen::Vector2d OdometryAntenna(const OdometryData& odometry, int robot,
+                                size_t i);
+
+// Whether any lever arm is non-zero.
+bool HasAntennas(const OdometryData& odometry);
+
+// The position the range of measurement i is taken at, for robot `robot`
+// at `pose`: pose.translation() + C(pose.theta) antenna (the translation
+// exactly when there is no lever arm).
+Eigen::Vector2d AntennaPosition(const OdometryData& odometry, int robot,
+                                size_t i, const Pose2& pose);
 
 // Geometry that leaves the pose undetermined (kUnobservable): one robot
 // never moved (CheckRotationObservable), fewer than three distinct pairs of

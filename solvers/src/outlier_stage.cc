@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "input_checks.h"
 #include "range_noise.h"
 #include "rangepose/globalinit/odometry.h"
 #include "stopwatch.h"
@@ -58,8 +59,18 @@ OutlierRejectionResult RejectOutliersAlongChains(
           const Eigen::Matrix3d G = OdometryNoiseInput(poses[k - 1]);
           P = F * P * F.transpose() + G * covariances[k - 1] * G.transpose();
           P = 0.5 * (P + P.transpose()).eval();
+          Eigen::Matrix2d position = P.topLeftCorner<2, 2>();
+          const Eigen::Vector2d arm = OdometryAntenna(odometry, robot, k);
+          if (!arm.isZero(0.0)) {
+            // The antenna's: A P A^T, A = [I, J C a] (the lever arm swings
+            // with the heading error).
+            const Eigen::Vector2d l = poses[k].rotation() * arm;
+            Eigen::Matrix<double, 2, 3> A;
+            A << 1.0, 0.0, -l.y(), 0.0, 1.0, l.x();
+            position = A * P * A.transpose();
+          }
           const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
-              P.topLeftCorner<2, 2>(), Eigen::EigenvaluesOnly);
+              position, Eigen::EigenvaluesOnly);
           double& sigma = window_options.effective_sigmas[k - a];
           sigma =
               std::sqrt(sigma * sigma + std::max(eig.eigenvalues()(1), 0.0));

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "input_checks.h"
 #include "rangepose/core/range_model.h"
 
 namespace rangepose {
@@ -17,11 +18,16 @@ std::vector<int> Readmitted(const EstimationProblem& problem,
   }
   for (size_t k = 0; k < readmission.rejected.size(); ++k) {
     const int i = readmission.rejected[k];
-    const std::array<double, 3>& u = blocks.chains[0][i];
-    const std::array<double, 3>& v = blocks.chains[1][i];
+    const std::array<double, 3>& p1 = blocks.chains[0][i];
+    const std::array<double, 3>& p2 = blocks.chains[1][i];
+    Eigen::Vector2d u(p1[0], p1[1]), v(p2[0], p2[1]);
+    if (problem.odometry) {  // the antennas' positions (lever arms)
+      u = AntennaPosition(*problem.odometry, 0, i, Pose2{p1[0], p1[1], p1[2]});
+      v = AntennaPosition(*problem.odometry, 1, i, Pose2{p2[0], p2[1], p2[2]});
+    }
     const RangeResidualTerms t = EvaluateRangeResidual(
-        blocks.relative, u[0], u[1], v[0], v[1], problem.measurements[i].range,
-        1.0 / readmission.sigmas[k]);
+        blocks.relative, u.x(), u.y(), v.x(), v.y(),
+        problem.measurements[i].range, 1.0 / readmission.sigmas[k]);
     if (std::abs(t.residual) <= readmission.bound) readmitted.push_back(i);
   }
   return readmitted;

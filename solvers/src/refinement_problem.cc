@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include "input_checks.h"
 #include "loss.h"
 #include "range_noise.h"
 #include "rangepose/core/angle.h"
@@ -79,8 +80,16 @@ Status AddChainRanges(const EstimationProblem& input, int n,
   }
   for (int i = 0; i < n; ++i) {
     ceres::CostFunction* cost = nullptr;
+    const Eigen::Vector2d a1 = OdometryAntenna(*input.odometry, 0, i);
+    const Eigen::Vector2d a2 = OdometryAntenna(*input.odometry, 1, i);
     const Status s = RangeResidual::Create(ms[i].range, ms[i].sigma, &cost);
     if (!s.ok()) return MeasurementError(i, s);
+    if (!a1.isZero(0.0) || !a2.isZero(0.0)) {
+      // The lever arms rotate with the pose blocks (range_residual.h).
+      delete cost;
+      cost = CreateAntennaRangeResidual(ms[i].range, ms[i].sigma, a1, a2);
+      CHECK(cost != nullptr);  // range, sigma checked above, arms by input
+    }
     problem->AddResidualBlock(cost, loss, blocks->relative,
                               blocks->chains[0][i].data(),
                               blocks->chains[1][i].data());

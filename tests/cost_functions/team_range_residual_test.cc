@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "rangepose/core/types.h"
+#include "rangepose/cost_functions/range_residual.h"
 
 namespace rangepose {
 namespace {
@@ -136,6 +137,45 @@ TEST(TeamRangeResidualTest, LeverArmRotatesWithThePose) {
   EXPECT_NEAR(r, (std::hypot(3.0, 0.2) - 3.0) / 0.1, 1e-12);
   EXPECT_GT(std::abs(jac[1][2]), 1.0);  // d/dphi_a: the antenna swings
   EXPECT_EQ(jac[3][2], 0.0);            // no lever arm on b
+}
+
+// The two-robot antenna residual (range_residual.h): relative pose, robot-1
+// pose, robot-2 pose; u = t1 + C1 a1, v = t2 + C2 a2, r = (|p + C v - u| -
+// z) / sigma. Values against Pose2 composition, Jacobians against central
+// differences.
+TEST(TeamRangeResidualTest, TwoRobotAntennaResidualMatchesFiniteDifferences) {
+  std::mt19937_64 rng(13);
+  for (int trial = 0; trial < 50; ++trial) {
+    Case c = RandomCase(rng);
+    std::unique_ptr<ceres::CostFunction> cost(
+        CreateAntennaRangeResidual(c.range, c.sigma, c.antenna_a, c.antenna_b));
+    ASSERT_NE(cost, nullptr);
+    auto direct = [&](const Case& k) {
+      auto pose = [](const double* p) { return Pose2{p[0], p[1], p[2]}; };
+      const Eigen::Vector2d u = pose(k.blocks[1]).Transform(k.antenna_a);
+      const Eigen::Vector2d v = pose(k.blocks[2]).Transform(k.antenna_b);
+      return ((pose(k.blocks[0]).Transform(v) - u).norm() - k.range) / k.sigma;
+    };
+    const double* p[3] = {c.blocks[0], c.blocks[1], c.blocks[2]};
+    double storage[9];
+    double* jac[3] = {storage, storage + 3, storage + 6};
+    double r = NAN;
+    ASSERT_TRUE(cost->Evaluate(p, &r, jac));
+    EXPECT_NEAR(r, direct(c), 1e-10);
+    const double h = 1e-6;
+    for (int b = 0; b < 3; ++b) {
+      for (int k = 0; k < 3; ++k) {
+        Case plus = c, minus = c;
+        plus.blocks[b][k] += h;
+        minus.blocks[b][k] -= h;
+        const double fd = (direct(plus) - direct(minus)) / (2 * h);
+        EXPECT_NEAR(jac[b][k], fd, 1e-6 * (1.0 + std::abs(fd)));
+      }
+    }
+  }
+  EXPECT_EQ(CreateAntennaRangeResidual(1.0, 0.1, Eigen::Vector2d(NAN, 0),
+                                       Eigen::Vector2d::Zero()),
+            nullptr);
 }
 
 TEST(TeamRangeResidualTest, RejectsBadInput) {

@@ -96,6 +96,14 @@ class AntennaRangeFunctor {
   Eigen::Vector2d a2_;
 };
 
+// AntennaRangeFunctor as a cost function (automatic derivatives), blocks as
+// RangeResidual's: the range between two antennas whose lever arms a1, a2
+// rotate with the robot pose blocks. range, sigma finite and > 0, lever
+// arms finite; nullptr otherwise. Owned by the caller.
+ceres::CostFunction* CreateAntennaRangeResidual(double range, double sigma,
+                                                const Eigen::Vector2d& a1,
+                                                const Eigen::Vector2d& a2);
+
 // Templated reference of FixedPositionRangeResidual, for
 // ceres::AutoDiffCostFunction<FixedPositionRangeFunctor, 1, 3>.
 class FixedPositionRangeFunctor {

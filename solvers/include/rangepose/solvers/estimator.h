@@ -52,17 +52,29 @@ namespace rangepose {
 // covariances of the N - 1 odometry increments between consecutive ones
 // (expressed in the earlier pose's frame, order x, y, theta).
 // chains[0] is robot 1's, chains[1] robot 2's.
+//
+// Optional antenna lever arms: antennas[r][i] is the position of the
+// antenna robot r ranged with at measurement i, in that robot's body frame
+// at pose i (m). Each is empty (default: the ranges are between the poses'
+// positions) or has one entry per measurement. The range is then between
+// u_i = t1_i + C(theta1_i) antennas[0][i] and v_i = t2_i + C(theta2_i)
+// antennas[1][i]: the lever arm rotates with the pose, in the refinement's
+// residuals, the chain smoother, the second pass's R'_eff (a heading error
+// dtheta moves the antenna by J C a dtheta) and the outlier stage's
+// effective sigmas. Not with a range_covariance (kInvalidArgument).
 struct OdometryData {
   std::array<OdometryChain, 2> chains;
+  std::array<std::vector<Eigen::Vector2d>, 2> antennas;
 };
 
 // The input. Optional data are std::optional: set means used, so nothing
 // can be filled in and silently ignored.
 struct EstimationProblem {
   // range and sigma of each range, and, without odometry, the positions u
-  // and v. With odometry, u and v are taken from the odometry poses: leave
-  // them zero (or equal to the poses' positions; anything else is
-  // kInvalidArgument).
+  // and v (the antennas' positions, when the robots range from antennas
+  // off their reference points). With odometry, u and v are taken from the
+  // odometry poses (and antennas): leave them zero (or equal to those
+  // positions; anything else is kInvalidArgument).
   std::vector<RangeMeasurement> measurements;
   // N x N covariance of the ranges (m^2); when set it replaces the sigmas,
   // which must then be left 0 or equal sqrt of its diagonal.
