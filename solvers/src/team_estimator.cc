@@ -177,7 +177,13 @@ void ReportBiases(const TeamProblem& problem, const TeamOptions& options,
                              "', '" + problem.robots[b.robot_b].id + "')";
     const double variance =
         variances != nullptr ? (*variances)[p] : static_cast<double>(NAN);
-    if (!(std::isfinite(variance) && variance >= 0.0)) {
+    if (setup.bias_of_range[groups[p].ranges[0]] < 0) {
+      b.sigma = NAN;
+      b.observable = false;
+      b.message = pair + ": not estimated (fewer than min_pair_ranges = " +
+                  std::to_string(options.min_pair_ranges) +
+                  " ranges); taken as 0";
+    } else if (!(std::isfinite(variance) && variance >= 0.0)) {
       b.sigma = NAN;
       b.observable = false;
       b.message = pair +
@@ -348,7 +354,13 @@ TeamResult EstimateTeam(const TeamProblem& problem,
   set_ranges();
   if (problem.estimate_range_bias) {
     setup.bias_of_range.assign(problem.ranges.size(), -1);
+    // A pair with fewer than min_pair_ranges ranges gets no bias block (one
+    // range and its bias trade exactly, which would make the joint problem
+    // rank deficient): its bias is taken as 0 and reported not observable.
     for (size_t p = 0; p < groups.size(); ++p) {
+      if (static_cast<int>(groups[p].ranges.size()) < options.min_pair_ranges) {
+        continue;
+      }
       for (int i : groups[p].ranges) {
         setup.bias_of_range[i] = static_cast<int>(p);
       }

@@ -101,12 +101,7 @@ EstimationProblem PairProblem(const TeamProblem& problem,
     }
   }
   EstimationProblem out;
-  // The two-robot problem with odometry has its ranges at the chains'
-  // positions: with lever arms it is given the antennas' dead-reckoned
-  // positions without odometry (the joint problem then carries them in the
-  // residuals with the chains).
-  const bool odometry =
-      !antennas && static_cast<int>(ordered.size()) >= min_ranges;
+  const bool odometry = static_cast<int>(ordered.size()) >= min_ranges;
   std::vector<int> use(list.size());
   std::iota(use.begin(), use.end(), 0);
   if (odometry) use = ordered;
@@ -124,6 +119,10 @@ EstimationProblem PairProblem(const TeamProblem& problem,
     if (!odometry) continue;
     out.odometry->chains[0].poses.push_back(chain_a.poses[m.node_a]);
     out.odometry->chains[1].poses.push_back(chain_b.poses[m.node_b]);
+    if (antennas) {  // OdometryData::antennas: the lever arms per range
+      out.odometry->antennas[0].push_back(m.antenna_a);
+      out.odometry->antennas[1].push_back(m.antenna_b);
+    }
     if (k == 0) continue;
     const Merged& previous = list[use[k - 1]];
     Pose2 increment;

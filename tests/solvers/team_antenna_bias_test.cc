@@ -365,6 +365,39 @@ TEST(TeamAntennaBiasTest, BiasNotSeparableWhenTheRangesBarelyVary) {
   }
 }
 
+// A pair with two ranges in the joint problem (its robots connected
+// through the others): no bias block for it (it would trade exactly with
+// its ranges); the others are estimated and the frames still answered.
+TEST(TeamAntennaBiasTest, PairWithFewRangesKeepsBiasZero) {
+  sim::TeamSimulation s = SimulateWithAntennas(3, 20, 41, 0.15, true);
+  std::vector<TeamRange> kept;
+  int few = 0;
+  for (const TeamRange& range : s.problem.ranges) {
+    const bool pair12 = range.robot_a == 1 && range.robot_b == 2;
+    if (!pair12 || few++ < 2) kept.push_back(range);
+  }
+  s.problem.ranges = kept;
+  s.problem.estimate_range_bias = true;
+  const TeamResult r = EstimateTeam(s.problem);
+  ASSERT_TRUE(r.status.ok()) << r.status.ToString();
+  ASSERT_EQ(r.range_biases.size(), 3u);
+  for (const TeamRangeBias& b : r.range_biases) {
+    if (b.robot_a == 1 && b.robot_b == 2) {
+      EXPECT_FALSE(b.observable);
+      EXPECT_EQ(b.value, 0.0);
+      EXPECT_NE(b.message.find("min_pair_ranges"), std::string::npos);
+    } else {
+      EXPECT_TRUE(b.observable) << b.message;
+      EXPECT_LT(std::abs(b.value - 0.15), 3.0 * b.sigma);
+    }
+  }
+  for (int k = 1; k < 3; ++k) {
+    EXPECT_LT(Mahalanobis2(r.robots[k].frame, s.TrueFrame(0, k),
+                           r.robots[k].covariance),
+              14.16);
+  }
+}
+
 TEST(TeamAntennaBiasTest, NonFiniteAntennaIsInvalidArgument) {
   sim::TeamSimulation s = SimulateWithAntennas(3, 10, 5, 0.0, false);
   s.problem.ranges[4].antenna_b = Eigen::Vector2d(NAN, 0.0);

@@ -94,8 +94,9 @@ struct TeamProblem {
   std::vector<TeamRobot> robots;  // M >= 2
   std::vector<TeamRange> ranges;
   // Estimate one constant additive bias per pair of robots with ranges
-  // (range = true distance + bias + noise), jointly with the frames.
-  // Default false.
+  // (range = true distance + bias + noise), jointly with the frames. A pair
+  // with fewer than TeamOptions::min_pair_ranges ranges keeps bias 0
+  // (reported not observable). Default false.
   bool estimate_range_bias = false;
 };
 
