@@ -23,3 +23,9 @@ endif()
 add_executable(rangepose_team_bench team_bench.cc)
 target_link_libraries(rangepose_team_bench PRIVATE rangepose::testing
                       rangepose::solvers benchmark::benchmark)
+
+# rangepose_online_bench: OnlineEstimator::Update after each new range
+# (BM_OnlineUpdate/window:W; counters median_ms, p90_ms, full_fraction).
+add_executable(rangepose_online_bench online_bench.cc)
+target_link_libraries(rangepose_online_bench PRIVATE rangepose::testing
+                      rangepose::solvers benchmark::benchmark)

@@ -31,7 +31,7 @@ target_include_directories(rangepose_pyfg_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 target_link_libraries(rangepose_pyfg_io PUBLIC rangepose::solvers
   PRIVATE ZLIB::ZLIB)
-add_library(rangepose_cli_team STATIC team_cli.cc stream_io.cc)
+add_library(rangepose_cli_team STATIC team_cli.cc stream_io.cc online_cli.cc)
 target_link_libraries(rangepose_cli_team PUBLIC rangepose_pyfg_io
   rangepose_json_io nlohmann_json::nlohmann_json)
 target_link_libraries(rangepose_cli PRIVATE rangepose_cli_team)

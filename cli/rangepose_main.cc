@@ -15,6 +15,7 @@
 
 #include "estimate_io.h"
 #include "json_io.h"
+#include "online_cli.h"
 #include "rangepose/solvers/estimator.h"
 #include "solve.h"
 #include "stream_io.h"
@@ -343,6 +344,9 @@ Status ParseRefineOptions(bool refine, RefineOptions* options) {
 int Run(int argc, char** argv) {
   // Team mode: a .pyfg or .pyfg.gz input (team_cli.h, docs/team.md).
   if (IsTeamInput(argc, argv)) return RunTeamCli(argc, argv);
+  // Online mode: --online replays a stream document (online_cli.h,
+  // docs/online.md).
+  if (IsOnlineMode(argc, argv)) return RunOnlineCli(argc, argv);
   // Stream mode: a JSON document whose robots have "odometry" (stream_io.h,
   // docs/streams.md).
   if (IsStreamInput(argc, argv)) return RunStreamCli(argc, argv);

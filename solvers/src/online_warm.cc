@@ -20,6 +20,26 @@ namespace rangepose {
 namespace internal {
 namespace {
 
+// Newton steps until one is shorter than this many standard deviations (or
+// the tolerance, when smaller).
+constexpr double kNewtonSwitch = 0.1;
+
+// To (-pi, pi] (as WrapAngle) for angles a few turns at most from it,
+// without std::remainder's cost.
+double Wrap(double a) {
+  if (!(std::abs(a) < 64.0)) return WrapAngle(a);
+  while (a > M_PI) a -= 2.0 * M_PI;
+  while (a <= -M_PI) a += 2.0 * M_PI;
+  return a;
+}
+
+std::vector<Eigen::Matrix2d> FrameRotations(const std::vector<Pose2>& frames) {
+  std::vector<Eigen::Matrix2d> r;
+  r.reserve(frames.size());
+  for (const Pose2& f : frames) r.push_back(f.rotation());
+  return r;
+}
+
 // d/dtheta C(theta) v = S C(theta) v with S the rotation by +90 degrees.
 Eigen::Vector2d Perp(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }
 
@@ -84,17 +104,27 @@ struct RangeLinearization {
 // r = (|q_a - q_b| - z) / sigma, q = t_F + C(phi) (p + C(theta) antenna).
 RangeLinearization LinearizeRange(const TeamRange& range,
                                   const std::vector<Pose2>& frames,
+                                  const std::vector<Eigen::Matrix2d>& rotations,
                                   const std::vector<std::vector<Pose2>>& poses,
                                   bool jacobians, bool second_order) {
   const Pose2& fa = frames[range.robot_a];
   const Pose2& fb = frames[range.robot_b];
   const Pose2& xa = poses[range.robot_a][range.node_a];
   const Pose2& xb = poses[range.robot_b][range.node_b];
-  const Eigen::Vector2d arm_a = xa.rotation() * range.antenna_a;
-  const Eigen::Vector2d arm_b = xb.rotation() * range.antenna_b;
+  // (sin and cos are most of the cost: none for a zero lever arm, the
+  // frames' rotations computed once per evaluation)
+  const Eigen::Vector2d arm_a =
+      range.antenna_a.isZero()
+          ? Eigen::Vector2d::Zero()
+          : Eigen::Vector2d(xa.rotation() * range.antenna_a);
+  const Eigen::Vector2d arm_b =
+      range.antenna_b.isZero()
+          ? Eigen::Vector2d::Zero()
+          : Eigen::Vector2d(xb.rotation() * range.antenna_b);
   const Eigen::Vector2d la = xa.translation() + arm_a;  // in a's frame
   const Eigen::Vector2d lb = xb.translation() + arm_b;
-  const Eigen::Matrix2d ca = fa.rotation(), cb = fb.rotation();
+  const Eigen::Matrix2d& ca = rotations[range.robot_a];
+  const Eigen::Matrix2d& cb = rotations[range.robot_b];
   const Eigen::Vector2d d =
       (fa.translation() + ca * la) - (fb.translation() + cb * lb);
   const double inv_sigma = 1.0 / range.sigma;
@@ -163,7 +193,7 @@ void LinearizeOdometry(const OdometryTerm& term, const Pose2& a, const Pose2& b,
   const double dx = b.x - a.x, dy = b.y - a.y;
   Eigen::Vector3d e(c * dx + s * dy - term.increment.x,
                     -s * dx + c * dy - term.increment.y,
-                    WrapAngle(b.theta - a.theta - term.increment.theta));
+                    Wrap(b.theta - a.theta - term.increment.theta));
   *r = term.sqrt_information * e;
   if (ja == nullptr) return;
   Eigen::Matrix3d da;
@@ -219,12 +249,13 @@ class WarmSystem {
   const Layout& layout() const { return layout_; }
 
   double Cost(const WarmSolution& s) const {
+    const std::vector<Eigen::Matrix2d> rotations = FrameRotations(s.frames);
     double cost = 0.0;
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
-      const double r =
-          LinearizeRange(team_.ranges[i], s.frames, s.poses, false, false)
-              .residual;
+      const double r = LinearizeRange(team_.ranges[i], s.frames, rotations,
+                                      s.poses, false, false)
+                           .residual;
       cost += 0.5 * r * r;
     }
     for (const OdometryTerm& t : odometry_) {
@@ -242,12 +273,13 @@ class WarmSystem {
   void Linearize(const WarmSolution& s, bool second_order,
                  Eigen::SparseMatrix<double>* h, Eigen::VectorXd* g) {
     triplets_.clear();
+    const std::vector<Eigen::Matrix2d> rotations = FrameRotations(s.frames);
     g->setZero(layout_.num_columns);
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       const TeamRange& range = team_.ranges[i];
-      const RangeLinearization lin =
-          LinearizeRange(range, s.frames, s.poses, true, second_order);
+      const RangeLinearization lin = LinearizeRange(
+          range, s.frames, rotations, s.poses, true, second_order);
       const int cols[4] = {layout_.frame_column[range.robot_a],
                            layout_.node_column[range.robot_a][range.node_a],
                            layout_.frame_column[range.robot_b],
@@ -298,7 +330,9 @@ class WarmSystem {
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         if (row == col && j > i) continue;
-        triplets_.emplace_back(row + i, col + j, b(i, j));
+        // Stored as the upper triangle: the natural-ordering factorization
+        // then uses the matrix without a copy.
+        triplets_.emplace_back(col + j, row + i, b(i, j));
       }
     }
   }
@@ -318,7 +352,7 @@ void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
     if (col < 0) return;
     p->x += scale * step(col);
     p->y += scale * step(col + 1);
-    p->theta = WrapAngle(p->theta + scale * step(col + 2));
+    p->theta = Wrap(p->theta + scale * step(col + 2));
   };
   for (size_t r = 0; r < s->poses.size(); ++r) {
     add(layout.frame_column[r], &s->frames[r]);
@@ -333,7 +367,9 @@ void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
 double WarmRangeResidual(const TeamRange& range,
                          const std::vector<Pose2>& frames,
                          const std::vector<std::vector<Pose2>>& poses) {
-  return LinearizeRange(range, frames, poses, false, false).residual;
+  return LinearizeRange(range, frames, FrameRotations(frames), poses, false,
+                        false)
+      .residual;
 }
 
 Status SolveWarm(const TeamProblem& team, int reference,
@@ -347,7 +383,7 @@ Status SolveWarm(const TeamProblem& team, int reference,
   }
   const Layout& layout = system.layout();
   using Cholesky =
-      Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower,
+      Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper,
                            Eigen::NaturalOrdering<int>>;
   Cholesky llt;
   Eigen::SparseMatrix<double> h;
@@ -398,16 +434,18 @@ Status SolveWarm(const TeamProblem& team, int reference,
       cost = trial_cost;
     }
     // The step's length in standard deviations: sqrt(step^T H step), with
-    // H step = -g.
+    // H step = -g. Once below kNewtonSwitch the remaining error is about its
+    // square: the Gauss-Newton factorization below, which the covariance
+    // needs anyway, takes the last step.
     const double sigmas = std::sqrt(std::max(0.0, -g.dot(step)));
-    if (!decreased || scale * sigmas < tolerance) {
-      s->converged = true;
+    if (!decreased || scale * sigmas < std::min(kNewtonSwitch, tolerance)) {
       break;
     }
   }
-  s->cost = cost;
-  // The frames' marginal covariance: the frame rows of (J^T J)^-1 at the
-  // optimum (as ceres::Covariance).
+  // The frames' marginal covariance: the frame rows of (J^T J)^-1 (as
+  // ceres::Covariance), here at the last iterate, and a last Gauss-Newton
+  // step from it (converged when that step is below `tolerance`; the
+  // covariance at the point it leaves differs to second order).
   system.Linearize(*s, false, &h, &g);
   if (!analyzed) llt.analyzePattern(h);
   llt.factorize(h);
@@ -415,6 +453,22 @@ Status SolveWarm(const TeamProblem& team, int reference,
     return Status::SolverFailure(
         "warm path: the normal equations are singular at the optimum");
   }
+  {
+    const Eigen::VectorXd step = -llt.solve(g);
+    const double sigmas = std::sqrt(std::max(0.0, -g.dot(step)));
+    if (step.allFinite() && sigmas < 1.0) {
+      WarmSolution trial = *s;
+      ApplyStep(layout, step, 1.0, &trial);
+      const double trial_cost = system.Cost(trial);
+      if (trial_cost <= cost) {
+        s->frames = std::move(trial.frames);
+        s->poses = std::move(trial.poses);
+        cost = trial_cost;
+      }
+    }
+    s->converged = step.allFinite() && sigmas < tolerance;
+  }
+  s->cost = cost;
   const int m = static_cast<int>(team.robots.size());
   const int nf = layout.num_columns - layout.first_frame_column;
   Eigen::MatrixXd e = Eigen::MatrixXd::Zero(layout.num_columns, nf);

@@ -41,9 +41,11 @@ double WarmRangeResidual(const TeamRange& range,
 // Newton (the exact Hessian of the cost: J^T J plus r_i times each
 // residual's Hessian; Gauss-Newton's J^T J when that is not positive
 // definite), with step halving when the cost rises, over the frames and
-// node poses, using the ranges with use_range[i]; converged when a step's
-// length in standard deviations, sqrt(-g^T step) = sqrt(step^T H step), is
-// below `tolerance`. The covariance is from J^T J at the optimum.
+// node poses, using the ranges with use_range[i], until a step's length in
+// standard deviations, sqrt(-g^T step) = sqrt(step^T H step), is below
+// min(0.1, tolerance); then one Gauss-Newton step with J^T J, whose
+// factorization gives the covariance; converged when that last step is
+// below `tolerance` (the remaining error is then a fraction of it).
 // node_times[r][k] orders the variables. kSolverFailure when the normal
 // equations are singular (has_covariance false) or a step is not finite. The
 // team's chains must have SPD increment covariances.

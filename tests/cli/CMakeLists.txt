@@ -47,3 +47,11 @@ target_compile_definitions(stream_cli_test PRIVATE
   RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>"
   RANGEPOSE_EXAMPLES_DIR="${_examples_dir}")
 add_dependencies(stream_cli_test rangepose_cli)
+
+# The rangepose executable in online mode (online_cli_test).
+rangepose_add_gtest(${CMAKE_CURRENT_SOURCE_DIR}/online_cli_test.cc
+  nlohmann_json::nlohmann_json)
+target_compile_definitions(online_cli_test PRIVATE
+  RANGEPOSE_CLI_PATH="$<TARGET_FILE:rangepose_cli>"
+  RANGEPOSE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples/data")
+add_dependencies(online_cli_test rangepose_cli)

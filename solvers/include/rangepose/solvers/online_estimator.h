@@ -91,11 +91,12 @@ struct OnlineOptions {
   int retry_ranges = 10;
   // Newton iterations of the warm path (>= 1). Default 10.
   int warm_iterations = 10;
-  // The warm path converges when a Newton step's length in standard
+  // The warm path converges when its last step's length in standard
   // deviations (sqrt(step^T H step), over all frames and poses) is below
-  // this (> 0); the convergence is quadratic, so the answer is then well
-  // within that of the optimum. Default 1e-3.
-  double warm_tolerance = 1e-3;
+  // this (> 0); the step before it was a Newton step (quadratic
+  // convergence), so the answer is then within a fraction of that of the
+  // optimum. Default 0.05.
+  double warm_tolerance = 0.05;
 
   bool IsValid(std::string* error) const;
 };

@@ -1,0 +1,136 @@
+// The online mode (cli/online_cli.h): `rangepose --online` on the bundled
+// stream document writes one JSON line per range and a final line equal to
+// the stream mode's batch answer on the same data (with a window that holds
+// the whole document); bad documents exit 2 with a message.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using nlohmann::json;
+
+std::string Dir() {
+  const char* tmp = std::getenv("TMPDIR");
+  return std::string(tmp != nullptr ? tmp : "/tmp") + "/rangepose_online_cli_" +
+         std::to_string(::getpid());
+}
+
+struct CliRun {
+  int exit_code = -1;
+  std::string output;
+};
+
+CliRun RunCli(const std::string& flags) {
+  const std::string out = Dir() + "/out.json";
+  const std::string cmd = std::string(RANGEPOSE_CLI_PATH) + " " + flags +
+                          " --output=" + out + " 2>/dev/null";
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(out);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.output = ss.str();
+  std::remove(out.c_str());
+  return r;
+}
+
+std::vector<json> Lines(const std::string& text) {
+  std::vector<json> lines;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    lines.push_back(json::parse(line, nullptr, false));
+  }
+  return lines;
+}
+
+class OnlineCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_EQ(std::system(("mkdir -p " + Dir()).c_str()), 0);
+  }
+  void TearDown() override {
+    ASSERT_EQ(std::system(("rm -rf " + Dir()).c_str()), 0);
+  }
+};
+
+TEST_F(OnlineCliTest, OneLinePerRangeAndTheFinalLineIsTheBatchAnswer) {
+  const std::string input =
+      std::string(RANGEPOSE_EXAMPLES_DIR) + "/stream_three_robots.json";
+  std::ifstream in(input);
+  const json document = json::parse(in);
+  const size_t num_ranges = document["ranges"].size();
+  // A window that holds them all: then the final answer is the batch one.
+  const CliRun online = RunCli(
+      "--online --window=" + std::to_string(num_ranges) + " --input=" + input);
+  const CliRun batch = RunCli("--input=" + input);
+  EXPECT_EQ(online.exit_code, batch.exit_code);
+  const std::vector<json> lines = Lines(online.output);
+  ASSERT_EQ(lines.size(), num_ranges + 1);
+  double t = -1e300;
+  for (size_t i = 0; i < num_ranges; ++i) {
+    ASSERT_FALSE(lines[i].is_discarded()) << i;
+    for (const char* key : {"t", "index", "status", "path", "robots"}) {
+      EXPECT_TRUE(lines[i].contains(key)) << i << " " << key;
+    }
+    EXPECT_GE(lines[i]["t"].get<double>(), t);
+    t = lines[i]["t"].get<double>();
+  }
+  // The first answer is not ok (one range), the last is.
+  EXPECT_NE(lines.front()["status"], "ok");
+  const json& last = lines.back();
+  ASSERT_TRUE(last.value("final", false));
+  const json want = json::parse(batch.output);
+  EXPECT_EQ(last["status"], want["status"]);
+  ASSERT_EQ(last["robots"].size(), want["robots"].size());
+  for (size_t r = 0; r < want["robots"].size(); ++r) {
+    const json& a = last["robots"][r];
+    const json& b = want["robots"][r];
+    EXPECT_EQ(a["id"], b["id"]);
+    EXPECT_EQ(a["status"], b["status"]);
+    if (!b.contains("pose")) continue;
+    for (const char* c : {"x", "y", "theta"}) {
+      EXPECT_NEAR(a["pose"][c].get<double>(), b["pose"][c].get<double>(), 1e-9)
+          << b["id"] << " " << c;
+    }
+  }
+}
+
+TEST_F(OnlineCliTest, BadDocumentsExitTwoWithAMessage) {
+  const std::string bad = Dir() + "/bad.json";
+  {
+    std::ofstream out(bad);
+    out << R"({"robots": [{"id": "A", "odometry": {"t": [0, 1], "x": [0, 1],
+      "y": [0, 0], "theta": [0, 0]}}, {"id": "B", "odometry": {"t": [0, 1],
+      "x": [0, 0], "y": [0, 1], "theta": [0, 0]}}],
+      "ranges": [{"t": 0.5, "from": "A", "to": "Z", "range": 1.0,
+                  "sigma": 0.1}]})";
+  }
+  const CliRun r = RunCli("--online --input=" + bad);
+  EXPECT_EQ(r.exit_code, 2);
+  const std::vector<json> lines = Lines(r.output);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back()["status"], "error");
+  EXPECT_NE(lines.back()["message"].get<std::string>().find("'Z'"),
+            std::string::npos)
+      << lines.back()["message"];
+  const CliRun missing = RunCli("--online --input=" + Dir() + "/none.json");
+  EXPECT_EQ(missing.exit_code, 2);
+  const CliRun flag = RunCli("--online --bogus --input=" + bad);
+  EXPECT_EQ(flag.exit_code, 2);
+  const CliRun window = RunCli("--online --window=2 --input=" + bad);
+  EXPECT_EQ(window.exit_code, 2);
+  EXPECT_NE(window.output.find("--window=2"), std::string::npos);
+}
+
+}  // namespace
