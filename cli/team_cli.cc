@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -58,12 +59,21 @@ Status ReadText(const std::string& path, std::string* text) {
                  std::istreambuf_iterator<char>());
     return Status::Ok();
   }
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) {
+    return Status::InvalidArgument("cannot open input file \"" + path +
+                                   "\" (not a regular file)");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     return Status::InvalidArgument("cannot open input file \"" + path + "\"");
   }
-  text->assign(std::istreambuf_iterator<char>(in),
-               std::istreambuf_iterator<char>());
+  try {  // libstdc++'s filebuf throws on some read errors
+    text->assign(std::istreambuf_iterator<char>(in),
+                 std::istreambuf_iterator<char>());
+  } catch (const std::exception&) {
+    return Status::InvalidArgument("cannot read input file \"" + path + "\"");
+  }
   if (in.bad()) {
     return Status::InvalidArgument("cannot read input file \"" + path + "\"");
   }
