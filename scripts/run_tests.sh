@@ -12,9 +12,9 @@
 #      without AVX2; scripts/install_deps.sh installs qemu-user, the stage
 #      runs natively when it is missing): the default build's SD-WLS tests
 #      and the CLI on the bundled example (one binary, kernel picked at run
-#      time), then the SD-WLS tests built with -DRANGEPOSE_KERNEL_DISPATCH=OFF
-#      (baseline x86-64 code only, no AVX2 clone) in their own build
-#      directory,
+#      time), then natively the SD-WLS tests built with
+#      -DRANGEPOSE_KERNEL_DISPATCH=OFF (baseline x86-64 code only, no AVX2
+#      clone) in their own build directory,
 #   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
 #      scripts/run_sanitized_tests.sh (ctest under ASan + UBSan, its own
 #      build directory) and scripts/run_fuzz.sh (FUZZ_SECONDS, default 60).
@@ -177,9 +177,12 @@ run_portable_kernel() {
   else
     echo "portable-kernel: qemu-x86_64 not installed; running natively"
   fi
-  # The default (dispatching) build: the same binaries run without AVX2.
+  # The default (dispatching) build: the same binaries run without AVX2 (and
+  # with glibc's non-FMA libm). Emulation is ~10x slower: the noise-free
+  # sizes sweep (5 min emulated; natively in ctest) is left out there.
   for t in sdwls_solver_test sdwls_brute_force_test sdwls_allocation_test; do
-    RANGEPOSE_TEST_SCALE=0.2 "${runner[@]}" "$build_abs/bin/$t" || return 1
+    RANGEPOSE_TEST_SCALE=0.2 "${runner[@]}" "$build_abs/bin/$t" \
+      --gtest_filter='-Sizes/NoiseFreeTest.*' || return 1
   done
   "${runner[@]}" "$build_abs/bin/rangepose" \
     --input=examples/data/two_robots.json >"$work/portable-example.json" ||
@@ -193,8 +196,9 @@ run_portable_kernel() {
     { cat "$work/portable-configure.log"; return 1; }
   cmake --build "$dir" -j "$JOBS" --target sdwls_solver_test \
     sdwls_brute_force_test sdwls_allocation_test || return 1
+  # The baseline-only build natively (its code path is what qemu ran above).
   for t in sdwls_solver_test sdwls_brute_force_test sdwls_allocation_test; do
-    RANGEPOSE_TEST_SCALE=0.2 "${runner[@]}" "$dir/bin/$t" || return 1
+    RANGEPOSE_TEST_SCALE=0.2 "$dir/bin/$t" || return 1
   done
 }
 

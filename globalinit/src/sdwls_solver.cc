@@ -171,6 +171,17 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
     point.pose = Polish(Ms, root, options.max_polish_iterations);
     point.polynomial_residual =
         RelativeGradient(Ms, point.pose, &gradient, &hessian);
+    if (!(point.polynomial_residual < accept_tolerance)) {
+      // In a cluster of eigenvalues the eigenvector (hence x, y) is far less
+      // accurate than the eigenvalue: start again from the heading alone,
+      // with the translation that minimises (13) there.
+      const internal::ProfilePoint at =
+          internal::MinimizeOverTranslation(Ms, root.theta);
+      point.pose = Polish(Ms, Pose2{at.p.x(), at.p.y(), root.theta},
+                          options.max_polish_iterations);
+      point.polynomial_residual =
+          RelativeGradient(Ms, point.pose, &gradient, &hessian);
+    }
     if (!(point.polynomial_residual < accept_tolerance)) continue;
     point.cost = SdWlsCost(M, point.pose);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> curvature(
