@@ -1,0 +1,163 @@
+// End-to-end tests of sensor streams with antenna lever arms and a range
+// bias (issue 16, items 2, 3 and 6): simulated logs (differential drive,
+// odometry at 50 Hz, ranges at 10 Hz between odometry samples, two antennas
+// per robot 0.2 m off centre, a bias of 0.15 m per pair) go through
+// EstimateStream (stream.h: interpolation, noise propagation, the team
+// estimator with lever arms inside the residuals) and the online estimator.
+// The truth is the simulator's; the NEES of each frame is chi-square with 3
+// degrees of freedom when the covariance is right (median 2.37, 95% below
+// 7.81).
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "rangepose/core/angle.h"
+#include "rangepose/solvers/online_estimator.h"
+#include "rangepose/solvers/online_replay.h"
+#include "rangepose/solvers/stream.h"
+#include "rangepose/testing/stream_simulation.h"
+
+namespace rangepose {
+namespace {
+
+double Nees(const Pose2& estimate, const Pose2& truth,
+            const Eigen::Matrix3d& covariance) {
+  const Eigen::Vector3d e(estimate.x - truth.x, estimate.y - truth.y,
+                          WrapAngle(estimate.theta - truth.theta));
+  return e.dot(covariance.ldlt().solve(e));
+}
+
+// Two antennas per robot, 0.2 m off centre, on either side.
+sim::StreamSimulationOptions LogWithAntennas(int robots, double bias,
+                                             bool estimate_bias) {
+  sim::StreamSimulationOptions options;
+  options.num_robots = robots;
+  options.duration = 10.0;
+  options.antennas.assign(robots, {{"left", Eigen::Vector2d(0.0, 0.2)},
+                                   {"right", Eigen::Vector2d(0.0, -0.2)}});
+  options.range_bias = bias;
+  options.estimate_range_bias = estimate_bias;
+  return options;
+}
+
+struct Figures {
+  std::vector<double> nees;
+  int bias_inside = 0;
+  int bias_total = 0;
+  int without_covariance = 0;
+};
+
+Figures RunSweep(double bias, bool estimate_bias, int runs, uint64_t seed) {
+  Figures f;
+  for (int run = 0; run < runs; ++run) {
+    std::mt19937_64 rng(seed + run);
+    sim::StreamSimulation sim;
+    EXPECT_TRUE(
+        sim::SimulateStream(LogWithAntennas(3, bias, estimate_bias), &rng, &sim)
+            .ok());
+    const StreamResult r = EstimateStream(sim.problem);
+    EXPECT_NE(r.status.code(), StatusCode::kInvalidArgument)
+        << r.status.message();
+    for (int k = 1; k < 3; ++k) {
+      const TeamRobotResult& robot = r.team.robots[k];
+      if (!robot.has_covariance) {
+        ++f.without_covariance;
+        continue;
+      }
+      f.nees.push_back(
+          Nees(robot.frame, sim.TrueFrame(0, k), robot.covariance));
+    }
+    if (estimate_bias) {
+      EXPECT_EQ(r.team.range_biases.size(), 3u);
+      for (const TeamRangeBias& b : r.team.range_biases) {
+        if (!b.observable) continue;
+        ++f.bias_total;
+        const double truth = sim.TrueBias(b.robot_a, b.robot_b);
+        if (std::abs(b.value - truth) <= 3.0 * b.sigma) ++f.bias_inside;
+      }
+    } else {
+      EXPECT_TRUE(r.team.range_biases.empty());
+    }
+  }
+  return f;
+}
+
+void ExpectConsistent(Figures f, const char* label) {
+  ASSERT_GE(f.nees.size(), 70u) << f.without_covariance << " without";
+  std::sort(f.nees.begin(), f.nees.end());
+  const double median = f.nees[f.nees.size() / 2];
+  const double inside = std::count_if(f.nees.begin(), f.nees.end(),
+                                      [](double x) { return x < 7.81; }) /
+                        static_cast<double>(f.nees.size());
+  std::printf("%s: %zu frames, NEES median %.3f, %.1f%% inside 7.81", label,
+              f.nees.size(), median, 100.0 * inside);
+  if (f.bias_total > 0) {
+    std::printf("; bias within 3 sigma %d of %d", f.bias_inside, f.bias_total);
+  }
+  std::printf("\n");
+  EXPECT_GE(median, 1.9);
+  EXPECT_LE(median, 3.3);
+  EXPECT_GE(inside, 0.85);
+}
+
+TEST(StreamAntennaBiasTest, ConsistentWithAntennasWithoutBias) {
+  ExpectConsistent(RunSweep(0.0, false, 40, 5000), "antennas, no bias");
+}
+
+TEST(StreamAntennaBiasTest, ConsistentWithAntennasAndEstimatedBias) {
+  const Figures f = RunSweep(0.15, true, 40, 6000);
+  ASSERT_GE(f.bias_total, 100);
+  EXPECT_GE(f.bias_inside, 0.95 * f.bias_total);
+  ExpectConsistent(f, "antennas, bias 0.15 m estimated");
+}
+
+// A bias that is not modelled is visible: the same logs without bias
+// estimation are not consistent (guards the test above against a bias that
+// does not reach the ranges).
+TEST(StreamAntennaBiasTest, UnmodelledBiasIsInconsistent) {
+  Figures f = RunSweep(0.15, false, 10, 6000);
+  ASSERT_FALSE(f.nees.empty());
+  std::sort(f.nees.begin(), f.nees.end());
+  EXPECT_GT(f.nees[f.nees.size() / 2], 7.81);
+}
+
+// The online estimator on a log with antennas: its final answer is the batch
+// answer on the same window.
+TEST(StreamAntennaBiasTest, OnlineFinalAnswerEqualsBatchWithAntennas) {
+  std::mt19937_64 rng(77);
+  sim::StreamSimulationOptions options = LogWithAntennas(3, 0.0, false);
+  options.duration = 15.0;
+  sim::StreamSimulation sim;
+  ASSERT_TRUE(sim::SimulateStream(options, &rng, &sim).ok());
+  std::vector<OnlineRobot> robots;
+  for (const StreamRobot& r : sim.problem.robots) {
+    robots.push_back({r.id, r.noise, r.antennas});
+  }
+  std::unique_ptr<OnlineEstimator> online;
+  ASSERT_TRUE(OnlineEstimator::Create(robots, OnlineOptions(), &online).ok());
+  OnlineResult last;
+  ASSERT_TRUE(ReplayStream(sim.problem, online.get(), nullptr, &last).ok());
+  const StreamResult batch =
+      EstimateStream(online->WindowProblem(), online->WindowStreamOptions());
+  ASSERT_EQ(batch.status.code(), last.status.code()) << batch.status.ToString();
+  for (size_t r = 1; r < batch.team.robots.size(); ++r) {
+    const TeamRobotResult& a = batch.team.robots[r];
+    const TeamRobotResult& b = last.team.robots[r];
+    EXPECT_EQ(a.status.code(), b.status.code()) << a.id;
+    EXPECT_NEAR(a.frame.x, b.frame.x, 1e-9) << a.id;
+    EXPECT_NEAR(a.frame.y, b.frame.y, 1e-9) << a.id;
+    EXPECT_NEAR(WrapAngle(a.frame.theta - b.frame.theta), 0.0, 1e-9) << a.id;
+  }
+  // Not a vacuous comparison: with antennas and motion the robots are
+  // answered.
+  EXPECT_TRUE(last.status.ok()) << last.status.ToString();
+}
+
+}  // namespace
+}  // namespace rangepose
