@@ -6,7 +6,8 @@
 // theta).
 #include "online_warm.h"
 
-#include <Eigen/SparseCholesky>
+#include <glog/logging.h>
+
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
@@ -161,9 +162,9 @@ RangeLinearization LinearizeRange(const TeamRange& range,
   jd.col(8) = -Perp(cb * lb);
   jd.block<2, 2>(0, 9) = -cb;
   jd.col(11) = -cb * Perp(arm_b);
-  Eigen::Matrix<double, 12, 12> h =
-      jd.transpose() * (Eigen::Matrix2d::Identity() - n * n.transpose()) * jd /
-      rho;
+  // I - n n^T = s s^T with s = S n (in the plane): an outer product.
+  const Eigen::Matrix<double, 12, 1> v = jd.transpose() * Perp(n);
+  Eigen::Matrix<double, 12, 12> h = (v / rho) * v.transpose();
   const Eigen::RowVector2d ns(n.y(), -n.x());  // n^T S
   auto add = [&](int o, double sign, const Eigen::Matrix2d& c,
                  const Eigen::Vector2d& l, const Eigen::Vector2d& arm) {
@@ -243,6 +244,7 @@ class WarmSystem {
         odometry_.push_back(term);
       }
     }
+    BuildPattern();
   }
 
   bool valid() const { return valid_; }
@@ -267,37 +269,40 @@ class WarmSystem {
     return cost;
   }
 
-  // H = J^T J (lower triangle) and g = J^T r at s; with second_order the
+  // H = J^T J (upper triangle) and g = J^T r at s; with second_order the
   // ranges' second-order terms are added to H (Newton's Hessian of the range
-  // terms).
-  void Linearize(const WarmSolution& s, bool second_order,
-                 Eigen::SparseMatrix<double>* h, Eigen::VectorXd* g) {
-    triplets_.clear();
-    const std::vector<Eigen::Matrix2d> rotations = FrameRotations(s.frames);
+  // terms). H's sparsity pattern is fixed (built in the constructor, the
+  // same with and without the second-order terms): only its values are
+  // written, at precomputed positions.
+  const Eigen::SparseMatrix<double>& Linearize(const WarmSolution& s,
+                                               bool second_order,
+                                               Eigen::VectorXd* g) {
+    double* v = h_.valuePtr();
+    std::fill(v, v + h_.nonZeros(), 0.0);
+    ComputeRotations(s.frames, &rotations_);
     g->setZero(layout_.num_columns);
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       const TeamRange& range = team_.ranges[i];
       const RangeLinearization lin = LinearizeRange(
-          range, s.frames, rotations, s.poses, true, second_order);
-      const int cols[4] = {layout_.frame_column[range.robot_a],
-                           layout_.node_column[range.robot_a][range.node_a],
-                           layout_.frame_column[range.robot_b],
-                           layout_.node_column[range.robot_b][range.node_b]};
+          range, s.frames, rotations_, s.poses, true, second_order);
+      const RangeSlots& slots = range_slots_[i];
       const Eigen::RowVector3d* jac[4] = {&lin.j_frame_a, &lin.j_pose_a,
                                           &lin.j_frame_b, &lin.j_pose_b};
       for (int p = 0; p < 4; ++p) {
-        if (cols[p] < 0) continue;
-        g->segment<3>(cols[p]) += jac[p]->transpose() * lin.residual;
+        if (slots.cols[p] < 0) continue;
+        g->segment<3>(slots.cols[p]) += jac[p]->transpose() * lin.residual;
         for (int q = 0; q < 4; ++q) {
-          if (cols[q] < 0 || cols[q] > cols[p]) continue;
+          if (slots.cols[q] < 0 || slots.cols[q] > slots.cols[p]) continue;
           Eigen::Matrix3d b = jac[p]->transpose() * *jac[q];
           if (second_order) b += lin.curvature.block<3, 3>(3 * p, 3 * q);
-          AddBlock(cols[p], cols[q], b);
+          AddBlock(slots.start[p][q], slots.cols[p] == slots.cols[q], b, v);
         }
       }
     }
-    for (const OdometryTerm& t : odometry_) {
+    for (size_t i = 0; i < odometry_.size(); ++i) {
+      const OdometryTerm& t = odometry_[i];
+      const OdometrySlots& slots = odometry_slots_[i];
       Eigen::Vector3d r;
       Eigen::Matrix3d ja, jb;
       Eigen::Matrix<double, 6, 6> curvature;
@@ -308,32 +313,148 @@ class WarmSystem {
       const int cb = layout_.node_column[t.robot][t.k];
       if (ca >= 0) {
         g->segment<3>(ca) += ja.transpose() * r;
-        AddBlock(ca, ca, ja.transpose() * ja + curvature.block<3, 3>(0, 0));
+        AddBlock(slots.aa, true,
+                 ja.transpose() * ja + curvature.block<3, 3>(0, 0), v);
       }
       g->segment<3>(cb) += jb.transpose() * r;
-      AddBlock(cb, cb, jb.transpose() * jb + curvature.block<3, 3>(3, 3));
+      AddBlock(slots.bb, true,
+               jb.transpose() * jb + curvature.block<3, 3>(3, 3), v);
       if (ca >= 0) {
         if (cb > ca) {
-          AddBlock(cb, ca, jb.transpose() * ja + curvature.block<3, 3>(3, 0));
+          AddBlock(slots.ab, false,
+                   jb.transpose() * ja + curvature.block<3, 3>(3, 0), v);
         } else {
-          AddBlock(ca, cb, ja.transpose() * jb + curvature.block<3, 3>(0, 3));
+          AddBlock(slots.ab, false,
+                   ja.transpose() * jb + curvature.block<3, 3>(0, 3), v);
         }
       }
     }
-    h->resize(layout_.num_columns, layout_.num_columns);
-    h->setFromTriplets(triplets_.begin(), triplets_.end());
+    return h_;
   }
 
  private:
-  // Block (row, col) with row >= col; only its lower part when row == col.
-  void AddBlock(int row, int col, const Eigen::Matrix3d& b) {
+  // Where block (row, col), row >= col, of the lower triangle is stored:
+  // as the upper triangle (the natural-ordering factorization then uses the
+  // matrix without a copy), column row + i holds rows col + j (j <= i when
+  // row == col) at valuePtr()[start[i] + j].
+  struct Slot {
+    int start[3] = {0, 0, 0};
+  };
+  struct RangeSlots {
+    int cols[4] = {-1, -1, -1, -1};  // frame a, pose a, frame b, pose b
+    Slot start[4][4];                // [p][q] with cols[q] <= cols[p]
+  };
+  struct OdometrySlots {
+    Slot aa, bb, ab;  // ab: the off-diagonal block
+  };
+
+  static void ComputeRotations(const std::vector<Pose2>& frames,
+                               std::vector<Eigen::Matrix2d>* r) {
+    r->resize(frames.size());
+    for (size_t i = 0; i < frames.size(); ++i) (*r)[i] = frames[i].rotation();
+  }
+
+  static void AddBlock(const Slot& slot, bool diagonal,
+                       const Eigen::Matrix3d& b, double* v) {
     for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        if (row == col && j > i) continue;
-        // Stored as the upper triangle: the natural-ordering factorization
-        // then uses the matrix without a copy.
-        triplets_.emplace_back(col + j, row + i, b(i, j));
+      const int n = diagonal ? i + 1 : 3;
+      for (int j = 0; j < n; ++j) v[slot.start[i] + j] += b(i, j);
+    }
+  }
+
+  // The pattern of H: every block that a range or odometry term touches,
+  // then each term's slots in it.
+  void BuildPattern() {
+    // The blocks (row, col <= row) in 3-column units, by block row.
+    std::vector<std::vector<int>> blocks(layout_.num_columns / 3);
+    auto pattern = [&](int row, int col) {
+      blocks[row / 3].push_back(col / 3);
+    };
+    range_slots_.assign(team_.ranges.size(), RangeSlots());
+    for (size_t i = 0; i < team_.ranges.size(); ++i) {
+      if (!use_range_[i]) continue;
+      const TeamRange& range = team_.ranges[i];
+      RangeSlots& slots = range_slots_[i];
+      slots.cols[0] = layout_.frame_column[range.robot_a];
+      slots.cols[1] = layout_.node_column[range.robot_a][range.node_a];
+      slots.cols[2] = layout_.frame_column[range.robot_b];
+      slots.cols[3] = layout_.node_column[range.robot_b][range.node_b];
+      for (int p = 0; p < 4; ++p) {
+        for (int q = 0; q < 4; ++q) {
+          if (slots.cols[p] < 0 || slots.cols[q] < 0 ||
+              slots.cols[q] > slots.cols[p]) {
+            continue;
+          }
+          pattern(slots.cols[p], slots.cols[q]);
+        }
       }
+    }
+    odometry_slots_.assign(odometry_.size(), OdometrySlots());
+    for (const OdometryTerm& t : odometry_) {
+      const int ca = layout_.node_column[t.robot][t.k - 1];
+      const int cb = layout_.node_column[t.robot][t.k];
+      if (ca >= 0) pattern(ca, ca);
+      pattern(cb, cb);
+      if (ca >= 0) pattern(std::max(ca, cb), std::min(ca, cb));
+    }
+    // Column row + i of the upper triangle: rows col .. col + 2 of each
+    // block, and row .. row + i of the diagonal block.
+    int nnz = 0;
+    for (std::vector<int>& b : blocks) {
+      std::sort(b.begin(), b.end());
+      b.erase(std::unique(b.begin(), b.end()), b.end());
+      nnz += 3 * (3 * static_cast<int>(b.size()));
+    }
+    h_.resize(layout_.num_columns, layout_.num_columns);
+    h_.resizeNonZeros(nnz);
+    int* outer = h_.outerIndexPtr();
+    int* inner = h_.innerIndexPtr();
+    int at = 0;
+    for (size_t p = 0; p < blocks.size(); ++p) {
+      for (int i = 0; i < 3; ++i) {
+        outer[3 * p + i] = at;
+        for (int q : blocks[p]) {
+          const int n = q == static_cast<int>(p) ? i + 1 : 3;
+          for (int j = 0; j < n; ++j) inner[at++] = 3 * q + j;
+        }
+      }
+    }
+    outer[layout_.num_columns] = at;
+    h_.resizeNonZeros(at);
+    std::fill(h_.valuePtr(), h_.valuePtr() + at, 0.0);
+    auto slot = [&](int row, int col) {
+      Slot out;
+      for (int i = 0; i < 3; ++i) {
+        const int c = row + i;
+        const int* begin = h_.innerIndexPtr() + h_.outerIndexPtr()[c];
+        const int* end = h_.innerIndexPtr() + h_.outerIndexPtr()[c + 1];
+        const int* at = std::lower_bound(begin, end, col);
+        CHECK(at != end && *at == col);
+        out.start[i] = static_cast<int>(at - h_.innerIndexPtr());
+      }
+      return out;
+    };
+    for (size_t i = 0; i < team_.ranges.size(); ++i) {
+      if (!use_range_[i]) continue;
+      RangeSlots& slots = range_slots_[i];
+      for (int p = 0; p < 4; ++p) {
+        for (int q = 0; q < 4; ++q) {
+          if (slots.cols[p] < 0 || slots.cols[q] < 0 ||
+              slots.cols[q] > slots.cols[p]) {
+            continue;
+          }
+          slots.start[p][q] = slot(slots.cols[p], slots.cols[q]);
+        }
+      }
+    }
+    for (size_t i = 0; i < odometry_.size(); ++i) {
+      const OdometryTerm& t = odometry_[i];
+      const int ca = layout_.node_column[t.robot][t.k - 1];
+      const int cb = layout_.node_column[t.robot][t.k];
+      OdometrySlots& slots = odometry_slots_[i];
+      if (ca >= 0) slots.aa = slot(ca, ca);
+      slots.bb = slot(cb, cb);
+      if (ca >= 0) slots.ab = slot(std::max(ca, cb), std::min(ca, cb));
     }
   }
 
@@ -342,8 +463,86 @@ class WarmSystem {
   const std::vector<bool>& use_range_;
   Layout layout_;
   std::vector<OdometryTerm> odometry_;
-  std::vector<Eigen::Triplet<double>> triplets_;
+  std::vector<RangeSlots> range_slots_;
+  std::vector<OdometrySlots> odometry_slots_;
+  Eigen::SparseMatrix<double> h_;
+  std::vector<Eigen::Matrix2d> rotations_;
   bool valid_ = true;
+};
+
+// Cholesky H = L L^T in the envelope (profile) of H: row i of L is stored
+// densely from H's first nonzero column in row i, f(i), to the diagonal (no
+// fill outside the envelope). In the time order the node rows' envelopes are
+// a band of about 3M columns and the frames' rows (last) are full, so this
+// does what a sparse Cholesky does, with dense inner loops.
+class EnvelopeCholesky {
+ public:
+  // h: the upper triangle in CSC, i.e. column c holds row c of the lower
+  // triangle.
+  void Analyze(const Eigen::SparseMatrix<double>& h) {
+    n_ = static_cast<int>(h.cols());
+    first_.resize(n_);
+    offset_.resize(n_ + 1);
+    offset_[0] = 0;
+    for (int c = 0; c < n_; ++c) {
+      const int begin = h.outerIndexPtr()[c], end = h.outerIndexPtr()[c + 1];
+      first_[c] = begin < end ? std::min(c, h.innerIndexPtr()[begin]) : c;
+      offset_[c + 1] = offset_[c] + (c - first_[c] + 1);
+    }
+    l_.resize(offset_[n_]);
+  }
+
+  // False when H is not positive definite (a pivot <= 0, as Eigen's
+  // SimplicialLLT reports NumericalIssue).
+  bool Factorize(const Eigen::SparseMatrix<double>& h) {
+    std::fill(l_.begin(), l_.end(), 0.0);
+    for (int c = 0; c < n_; ++c) {
+      double* row = Row(c);
+      for (int p = h.outerIndexPtr()[c]; p < h.outerIndexPtr()[c + 1]; ++p) {
+        row[h.innerIndexPtr()[p]] = h.valuePtr()[p];
+      }
+    }
+    for (int i = 0; i < n_; ++i) {
+      double* li = Row(i);
+      const int fi = first_[i];
+      for (int j = fi; j < i; ++j) {
+        const double* lj = Row(j);
+        double sum = li[j];
+        for (int k = std::max(fi, first_[j]); k < j; ++k) sum -= li[k] * lj[k];
+        li[j] = sum / lj[j];
+      }
+      double d = li[i];
+      for (int k = fi; k < i; ++k) d -= li[k] * li[k];
+      if (d <= 0.0) return false;
+      li[i] = std::sqrt(d);
+    }
+    return true;
+  }
+
+  // b := H^-1 b.
+  void SolveInPlace(double* b) const {
+    for (int i = 0; i < n_; ++i) {
+      const double* li = Row(i);
+      double sum = b[i];
+      for (int k = first_[i]; k < i; ++k) sum -= li[k] * b[k];
+      b[i] = sum / li[i];
+    }
+    for (int i = n_ - 1; i >= 0; --i) {
+      const double* li = Row(i);
+      b[i] /= li[i];
+      const double x = b[i];
+      for (int k = first_[i]; k < i; ++k) b[k] -= li[k] * x;
+    }
+  }
+
+ private:
+  // Row i, indexed by column (valid from first_[i] to i).
+  double* Row(int i) { return l_.data() + offset_[i] - first_[i]; }
+  const double* Row(int i) const { return l_.data() + offset_[i] - first_[i]; }
+
+  int n_ = 0;
+  std::vector<int> first_, offset_;
+  std::vector<double> l_;
 };
 
 void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
@@ -382,11 +581,7 @@ Status SolveWarm(const TeamProblem& team, int reference,
         "warm path: an odometry increment covariance is not SPD");
   }
   const Layout& layout = system.layout();
-  using Cholesky =
-      Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper,
-                           Eigen::NaturalOrdering<int>>;
-  Cholesky llt;
-  Eigen::SparseMatrix<double> h;
+  EnvelopeCholesky llt;
   Eigen::VectorXd g;
   s->iterations = 0;
   s->converged = false;
@@ -396,22 +591,23 @@ Status SolveWarm(const TeamProblem& team, int reference,
   for (int it = 0; it < max_iterations; ++it) {
     // Newton on the range terms (quadratic convergence near the minimum);
     // Gauss-Newton when that Hessian is not positive definite.
-    system.Linearize(*s, true, &h, &g);
+    const Eigen::SparseMatrix<double>* h = &system.Linearize(*s, true, &g);
     if (!analyzed) {
-      llt.analyzePattern(h);
+      llt.Analyze(*h);
       analyzed = true;
     }
-    llt.factorize(h);
-    if (llt.info() != Eigen::Success) {
-      system.Linearize(*s, false, &h, &g);
-      llt.factorize(h);
+    bool factorized = llt.Factorize(*h);
+    if (!factorized) {
+      h = &system.Linearize(*s, false, &g);
+      factorized = llt.Factorize(*h);
     }
-    if (llt.info() != Eigen::Success) {
+    if (!factorized) {
       return Status::SolverFailure(
           "warm path: the normal equations are singular (some frame or pose "
           "is not determined)");
     }
-    const Eigen::VectorXd step = -llt.solve(g);
+    Eigen::VectorXd step = -g;
+    llt.SolveInPlace(step.data());
     if (!step.allFinite()) {
       return Status::SolverFailure("warm path: the step is not finite");
     }
@@ -446,15 +642,15 @@ Status SolveWarm(const TeamProblem& team, int reference,
   // ceres::Covariance), here at the last iterate, and a last Gauss-Newton
   // step from it (converged when that step is below `tolerance`; the
   // covariance at the point it leaves differs to second order).
-  system.Linearize(*s, false, &h, &g);
-  if (!analyzed) llt.analyzePattern(h);
-  llt.factorize(h);
-  if (llt.info() != Eigen::Success) {
+  const Eigen::SparseMatrix<double>& h = system.Linearize(*s, false, &g);
+  if (!analyzed) llt.Analyze(h);
+  if (!llt.Factorize(h)) {
     return Status::SolverFailure(
         "warm path: the normal equations are singular at the optimum");
   }
   {
-    const Eigen::VectorXd step = -llt.solve(g);
+    Eigen::VectorXd step = -g;
+    llt.SolveInPlace(step.data());
     const double sigmas = std::sqrt(std::max(0.0, -g.dot(step)));
     if (step.allFinite() && sigmas < 1.0) {
       WarmSolution trial = *s;
@@ -471,9 +667,9 @@ Status SolveWarm(const TeamProblem& team, int reference,
   s->cost = cost;
   const int m = static_cast<int>(team.robots.size());
   const int nf = layout.num_columns - layout.first_frame_column;
-  Eigen::MatrixXd e = Eigen::MatrixXd::Zero(layout.num_columns, nf);
-  e.bottomRows(nf).setIdentity();
-  const Eigen::MatrixXd x = llt.solve(e);
+  Eigen::MatrixXd x = Eigen::MatrixXd::Zero(layout.num_columns, nf);
+  x.bottomRows(nf).setIdentity();
+  for (int c = 0; c < nf; ++c) llt.SolveInPlace(x.col(c).data());
   const Eigen::MatrixXd frames = x.bottomRows(nf);
   s->frame_covariance.setZero(3 * m, 3 * m);
   for (int a = 0; a < m; ++a) {
