@@ -367,6 +367,7 @@ class WarmSystem {
   void BuildPattern() {
     // The blocks (row, col <= row) in 3-column units, by block row.
     std::vector<std::vector<int>> blocks(layout_.num_columns / 3);
+    for (std::vector<int>& b : blocks) b.reserve(8);
     auto pattern = [&](int row, int col) {
       blocks[row / 3].push_back(col / 3);
     };
@@ -424,13 +425,16 @@ class WarmSystem {
     std::fill(h_.valuePtr(), h_.valuePtr() + at, 0.0);
     auto slot = [&](int row, int col) {
       Slot out;
+      // Block col / 3 is the b-th of its block row: 3 b entries before it
+      // in each of the row's columns (the diagonal block is the last).
+      const std::vector<int>& row_blocks = blocks[row / 3];
+      const auto at =
+          std::lower_bound(row_blocks.begin(), row_blocks.end(), col / 3);
+      CHECK(at != row_blocks.end() && *at == col / 3);
+      const int b = static_cast<int>(at - row_blocks.begin());
       for (int i = 0; i < 3; ++i) {
-        const int c = row + i;
-        const int* begin = h_.innerIndexPtr() + h_.outerIndexPtr()[c];
-        const int* end = h_.innerIndexPtr() + h_.outerIndexPtr()[c + 1];
-        const int* at = std::lower_bound(begin, end, col);
-        CHECK(at != end && *at == col);
-        out.start[i] = static_cast<int>(at - h_.innerIndexPtr());
+        out.start[i] = h_.outerIndexPtr()[row + i] + 3 * b;
+        CHECK_EQ(h_.innerIndexPtr()[out.start[i]], col);
       }
       return out;
     };

@@ -1,9 +1,10 @@
 // The online estimator's warm path (online_estimator.h, docs/streams.md
 // "Online"): Newton on the team's joint maximum-likelihood problem
 // (the cost (5) over all ranges plus the odometry residuals, as in
-// team_joint.cc) from a given state, with a sparse Cholesky factorization
-// in time order (every robot's nodes interleaved by time, the frames last),
-// so the fill stays within a band of width ~3M and the frames' marginal
+// team_joint.cc) from a given state, with an envelope (profile) Cholesky
+// factorization in time order (every robot's nodes interleaved by time, the
+// frames last), so the fill stays within a band of width ~3M (plus the
+// frames' rows) and the frames' marginal
 // covariance is the inverse of the last block's Schur complement.
 #ifndef RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
 #define RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
