@@ -124,7 +124,6 @@ int RunOnlineCli(int argc, char** argv) {
                       flags.output);
   }
   OnlineOptions options;
-  options.stream = document.stream;
   if (!window.empty()) {
     char* end = nullptr;
     const long w = std::strtol(window.c_str(), &end, 10);
@@ -136,35 +135,8 @@ int RunOnlineCli(int argc, char** argv) {
     }
     options.window = static_cast<int>(w);
   }
-  if (!flags.max_odometry_gap.empty()) {
-    char* end = nullptr;
-    options.stream.max_odometry_gap =
-        std::strtod(flags.max_odometry_gap.c_str(), &end);
-    if (end == flags.max_odometry_gap.c_str() || *end != '\0') {
-      return FailReport(Status::InvalidArgument(
-                            "--max_odometry_gap=" + flags.max_odometry_gap +
-                            ": give a number of seconds"),
-                        flags.output);
-    }
-  }
-  const std::string reference =
-      flags.reference.empty() ? document.reference : flags.reference;
-  if (!reference.empty()) {
-    options.stream.team.reference = -1;
-    for (size_t r = 0; r < problem.robots.size(); ++r) {
-      if (problem.robots[r].id == reference) {
-        options.stream.team.reference = static_cast<int>(r);
-      }
-    }
-    if (options.stream.team.reference < 0) {
-      return FailReport(
-          Status::InvalidArgument(
-              (flags.reference.empty() ? "\"reference\": " : "--reference=") +
-              reference + ": no robot of that id in " + flags.input),
-          flags.output);
-    }
-  }
-  options.stream.team.compute_covariance = !flags.no_covariance;
+  s = StreamOptionsFromFlags(flags, document, problem, &options.stream);
+  if (!s.ok()) return FailReport(s, flags.output);
   if (problem.estimate_range_bias) {
     std::fprintf(stderr,
                  "rangepose: --online does not estimate the range bias; "

@@ -384,6 +384,40 @@ bool IsStreamInput(int argc, char** argv) {
          text.find("\"odometry\"") != std::string::npos;
 }
 
+Status StreamOptionsFromFlags(const TeamFlags& flags,
+                              const StreamDocumentOptions& document,
+                              const StreamProblem& problem,
+                              StreamOptions* options) {
+  *options = document.stream;
+  if (!flags.max_odometry_gap.empty()) {
+    char* end = nullptr;
+    options->max_odometry_gap =
+        std::strtod(flags.max_odometry_gap.c_str(), &end);
+    if (end == flags.max_odometry_gap.c_str() || *end != '\0') {
+      return Status::InvalidArgument(
+          "--max_odometry_gap=" + flags.max_odometry_gap +
+          ": give a number of seconds");
+    }
+  }
+  const std::string reference =
+      flags.reference.empty() ? document.reference : flags.reference;
+  if (!reference.empty()) {
+    options->team.reference = -1;
+    for (size_t r = 0; r < problem.robots.size(); ++r) {
+      if (problem.robots[r].id == reference) {
+        options->team.reference = static_cast<int>(r);
+      }
+    }
+    if (options->team.reference < 0) {
+      return Status::InvalidArgument(
+          (flags.reference.empty() ? "\"reference\": " : "--reference=") +
+          reference + ": no robot of that id in " + flags.input);
+    }
+  }
+  options->team.compute_covariance = !flags.no_covariance;
+  return Status::Ok();
+}
+
 int RunStreamCli(int argc, char** argv) {
   TeamFlags flags;
   Status s = ParseTeamFlags(argc, argv, TeamMode::kStream, &flags);
@@ -405,36 +439,9 @@ int RunStreamCli(int argc, char** argv) {
     return FailReport(Status::InvalidArgument(flags.input + ": " + s.message()),
                       flags.output);
   }
-  StreamOptions options = document.stream;
-  if (!flags.max_odometry_gap.empty()) {
-    char* end = nullptr;
-    options.max_odometry_gap =
-        std::strtod(flags.max_odometry_gap.c_str(), &end);
-    if (end == flags.max_odometry_gap.c_str() || *end != '\0') {
-      return FailReport(Status::InvalidArgument(
-                            "--max_odometry_gap=" + flags.max_odometry_gap +
-                            ": give a number of seconds"),
-                        flags.output);
-    }
-  }
-  const std::string reference =
-      flags.reference.empty() ? document.reference : flags.reference;
-  if (!reference.empty()) {
-    options.team.reference = -1;
-    for (size_t r = 0; r < problem.robots.size(); ++r) {
-      if (problem.robots[r].id == reference) {
-        options.team.reference = static_cast<int>(r);
-      }
-    }
-    if (options.team.reference < 0) {
-      return FailReport(
-          Status::InvalidArgument(
-              (flags.reference.empty() ? "\"reference\": " : "--reference=") +
-              reference + ": no robot of that id in " + flags.input),
-          flags.output);
-    }
-  }
-  options.team.compute_covariance = !flags.no_covariance;
+  StreamOptions options;
+  s = StreamOptionsFromFlags(flags, document, problem, &options);
+  if (!s.ok()) return FailReport(s, flags.output);
   const StreamResult result = EstimateStream(problem, options);
   if (result.team.robots.empty()) {
     json extra = json::object();

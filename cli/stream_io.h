@@ -10,6 +10,7 @@
 
 #include "rangepose/core/status.h"
 #include "rangepose/solvers/stream.h"
+#include "team_cli.h"
 
 namespace rangepose {
 namespace cli {
@@ -36,6 +37,15 @@ Status ParseStreamJson(const std::string& text, StreamProblem* problem,
 std::string StreamDocumentJson(const StreamProblem& problem,
                                const StreamDocumentOptions* options,
                                int decimals = 9);
+
+// The stream options of a run: the document's, then the command line's
+// --max_odometry_gap, --reference (else the document's "reference") and
+// --no_covariance. A bad value or an unknown robot id is kInvalidArgument;
+// the message says which.
+Status StreamOptionsFromFlags(const TeamFlags& flags,
+                              const StreamDocumentOptions& document,
+                              const StreamProblem& problem,
+                              StreamOptions* options);
 
 // The output document of a stream result (on success of BuildTeamProblem).
 std::string StreamReportJson(const StreamResult& result);
