@@ -23,10 +23,32 @@ log_dir="$build_abs/sanitizer-logs"
 rm -rf "$log_dir"
 sanitizer_env "$log_dir"
 
-log "ctest under ASan + UBSan"
+# The statistical sweeps of scripts/sanitizer_release_only.txt ran in the
+# Release ctest; here they are left out (every other test runs). A listed name
+# that ctest does not know is an error, so the list cannot go stale silently.
+release_only_regex() {
+  local list="$RANGEPOSE_ROOT/scripts/sanitizer_release_only.txt" names=() n
+  mapfile -t names < <(sed -e 's/#.*//' -e 's/[[:space:]]*$//' -e '/^$/d' "$list")
+  local known
+  known="$(cd "$build_abs" && ctest -N | sed -n 's/^ *Test *#[0-9]*: //p')"
+  for n in "${names[@]}"; do
+    if ! grep -qxF "$n" <<<"$known"; then
+      echo "run_sanitized_tests: $list names '$n', which is not a ctest test;" \
+        "rename or remove it there" >&2
+      return 1
+    fi
+  done
+  local IFS='|'
+  RELEASE_ONLY_REGEX="^(${names[*]//./\\.})\$"
+  RELEASE_ONLY_COUNT=${#names[@]}
+}
+release_only_regex || exit 1
+
+log "ctest under ASan + UBSan ($RELEASE_ONLY_COUNT Release-only sweeps left out)"
 status=0
 (cd "$build_abs" &&
-  ctest --output-on-failure --no-tests=error --timeout 1800 -j "$JOBS" "$@") ||
+  ctest --output-on-failure --no-tests=error --timeout 1800 -j "$JOBS" \
+    -E "$RELEASE_ONLY_REGEX" "$@") ||
   status=1
 t2=$(date +%s)
 children_cpu

@@ -12,9 +12,9 @@
 #      without AVX2; scripts/install_deps.sh installs qemu-user, the stage
 #      runs natively when it is missing): the default build's SD-WLS tests
 #      and the CLI on the bundled example (one binary, kernel picked at run
-#      time), then natively the SD-WLS tests built with
-#      -DRANGEPOSE_KERNEL_DISPATCH=OFF (baseline x86-64 code only, no AVX2
-#      clone) in their own build directory,
+#      time), then the kernel built with -DRANGEPOSE_KERNEL_DISPATCH=OFF
+#      (baseline x86-64 code only, no AVX2 clone) in its own build directory;
+#      without qemu, that build's SD-WLS tests run natively instead,
 #   6. with RANGEPOSE_SANITIZERS=1 (as .ci/run does), after those:
 #      scripts/run_sanitized_tests.sh (ctest under ASan + UBSan, its own
 #      build directory) and scripts/run_fuzz.sh (FUZZ_SECONDS, default 60).
@@ -194,9 +194,16 @@ run_portable_kernel() {
     -DRANGEPOSE_BUILD_BENCHMARKS=OFF -DRANGEPOSE_KERNEL_DISPATCH=OFF \
     >"$work/portable-configure.log" ||
     { cat "$work/portable-configure.log"; return 1; }
+  if [ ${#runner[@]} -ne 0 ]; then
+    # qemu ran the baseline clone above: the DISPATCH=OFF build compiles the
+    # same baseline code alone, so building its kernel is the check.
+    cmake --build "$dir" -j "$JOBS" --target rangepose_globalinit || return 1
+    echo "portable-kernel: -DRANGEPOSE_KERNEL_DISPATCH=OFF builds"
+    return 0
+  fi
   cmake --build "$dir" -j "$JOBS" --target sdwls_solver_test \
     sdwls_brute_force_test sdwls_allocation_test || return 1
-  # The baseline-only build natively (its code path is what qemu ran above).
+  # Without qemu: the baseline-only build natively.
   for t in sdwls_solver_test sdwls_brute_force_test sdwls_allocation_test; do
     RANGEPOSE_TEST_SCALE=0.2 "$dir/bin/$t" || return 1
   done
