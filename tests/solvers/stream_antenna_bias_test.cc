@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "rangepose/core/angle.h"
@@ -55,11 +56,44 @@ int Runs(int fallback) {
   return runs > 0 ? runs : fallback;
 }
 
+// The flag, its message and the sigma tell one story: the separability
+// test (the variance with exact odometry) is a lower bound of the marginal
+// variance the sigma reports (conditioning on the node poses can only
+// shrink it), so a bias flagged not separable has a sigma at least
+// sqrt(max_bias_variance_inflation) = 10 times the known-geometry one; the
+// message of a flagged bias names that sigma.
+void ExpectFlagConsistentWithSigma(const TeamRangeBias& b) {
+  ASSERT_TRUE(std::isfinite(b.sigma)) << b.message;
+  EXPECT_GT(b.known_geometry_sigma, 0.0);
+  EXPECT_GE(b.motion_inflation, 1.0 - 1e-9);
+  EXPECT_LE(b.motion_inflation, b.variance_inflation * (1.0 + 1e-6))
+      << b.message;
+  EXPECT_NEAR(
+      b.variance_inflation,
+      b.sigma * b.sigma / (b.known_geometry_sigma * b.known_geometry_sigma),
+      1e-9 * b.variance_inflation);
+  const double max_inflation = TeamOptions().max_bias_variance_inflation;
+  EXPECT_EQ(b.observable, b.motion_inflation <= max_inflation) << b.message;
+  if (!b.observable) {
+    EXPECT_GE(b.sigma, 10.0 * b.known_geometry_sigma * (1.0 - 1e-6));
+    EXPECT_NE(b.message.find("not separable"), std::string::npos);
+    EXPECT_NE(b.message.find("sigma "), std::string::npos) << b.message;
+  } else {
+    EXPECT_TRUE(b.message.empty()) << b.message;
+  }
+}
+
 struct Figures {
   std::vector<double> nees;
   int bias_inside = 0;
   int bias_total = 0;
   int bias_observable = 0;
+  // Flagged by the criterion before issue 16f: the marginal variance over
+  // the known-geometry variance (TeamRangeBias::variance_inflation) above
+  // 100.
+  int bias_old_flag = 0;
+  std::vector<double> motion_inflation;
+  std::vector<double> sigma_flagged, sigma_separable;
   int without_answer = 0;
 };
 
@@ -105,7 +139,18 @@ Figures RunSweep(double bias, bool estimate_bias, int runs, uint64_t seed) {
         // Every estimate is judged by its own sigma, also those flagged
         // not separable from the geometry (wide, but still honest).
         if (b.observable) ++f.bias_observable;
+        (b.observable ? f.sigma_separable : f.sigma_flagged).push_back(b.sigma);
+        if (!(b.variance_inflation <= 100.0)) ++f.bias_old_flag;
+        f.motion_inflation.push_back(b.motion_inflation);
+        if (std::getenv("RANGEPOSE_STREAM_BIAS_VERBOSE") != nullptr) {
+          std::printf(
+              "run %d pair %d-%d: bias %.4f sigma %.4f known %.4f motion "
+              "inflation %.4g marginal %.4g\n",
+              run, b.robot_a, b.robot_b, b.value, b.sigma,
+              b.known_geometry_sigma, b.motion_inflation, b.variance_inflation);
+        }
         ++f.bias_total;
+        ExpectFlagConsistentWithSigma(b);
         const double truth = sim.TrueBias(b.robot_a, b.robot_b);
         if (std::abs(b.value - truth) <= 3.0 * b.sigma) ++f.bias_inside;
       }
@@ -127,8 +172,16 @@ void ExpectConsistent(Figures f, const char* label) {
   std::printf("%s: %zu frames, NEES median %.3f, %.1f%% inside 7.81", label,
               f.nees.size(), median, 100.0 * inside);
   if (f.bias_total > 0) {
-    std::printf("; bias within 3 sigma %d of %d (%d flagged separable)",
-                f.bias_inside, f.bias_total, f.bias_observable);
+    std::sort(f.motion_inflation.begin(), f.motion_inflation.end());
+    std::printf(
+        "; bias within 3 sigma %d of %d; flagged not separable %d of %d "
+        "(%.1f%%; motion inflation median %.2f, max %.3g); by the old "
+        "criterion (marginal variance ratio > 100) %d (%.1f%%)",
+        f.bias_inside, f.bias_total, f.bias_total - f.bias_observable,
+        f.bias_total, 100.0 * (f.bias_total - f.bias_observable) / f.bias_total,
+        f.motion_inflation[f.motion_inflation.size() / 2],
+        f.motion_inflation.back(), f.bias_old_flag,
+        100.0 * f.bias_old_flag / f.bias_total);
   }
   std::printf("\n");
   EXPECT_GE(median, 1.9);
@@ -144,6 +197,20 @@ TEST(StreamAntennaBiasTest, ConsistentWithAntennasAndEstimatedBias) {
   const Figures f = RunSweep(0.15, true, Runs(80), 6000);
   ASSERT_GE(f.bias_total, 2 * Runs(80));
   EXPECT_GE(f.bias_inside, 0.95 * f.bias_total);
+  // Ordinary logs (robots driving 3-6 m within a 4 m x 5 m area): most
+  // biases are separable (the marginal ratio of the old test flagged 56%
+  // of them). Those flagged are the poorly determined ones: their median
+  // sigma is wider than that of the others.
+  EXPECT_LE(f.bias_total - f.bias_observable, 0.2 * f.bias_total);
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? NAN : v[v.size() / 2];
+  };
+  if (!f.sigma_flagged.empty()) {
+    std::printf("median bias sigma: flagged %.3f m, separable %.3f m\n",
+                median(f.sigma_flagged), median(f.sigma_separable));
+    EXPECT_GT(median(f.sigma_flagged), 1.5 * median(f.sigma_separable));
+  }
   ExpectConsistent(f, "antennas, bias 0.15 m estimated");
 }
 

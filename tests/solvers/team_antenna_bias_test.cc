@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "rangepose/core/angle.h"
@@ -117,7 +119,8 @@ TEST(TeamAntennaBiasTest, IgnoringTheLeverArmsMissesTheTruth) {
 // and with bias 0.15 m estimated (then also the bias within 3 sigma).
 void RunConsistency(double bias, bool estimate, uint64_t first_seed) {
   std::vector<double> nees;
-  int biases = 0, biases_inside = 0, trials = 0;
+  int biases = 0, biases_inside = 0, trials = 0, all_biases = 0;
+  double max_motion = 0.0;
   for (int t = 0; t < 40; ++t) {
     const int robots = t % 2 == 0 ? 3 : 4;
     sim::TeamSimulation s =
@@ -132,6 +135,8 @@ void RunConsistency(double bias, bool estimate, uint64_t first_seed) {
           Mahalanobis2(robot.frame, s.TrueFrame(0, k), robot.covariance));
     }
     for (const TeamRangeBias& b : r.range_biases) {
+      ++all_biases;
+      max_motion = std::max(max_motion, b.motion_inflation);
       if (!b.observable) continue;
       ++biases;
       if (std::abs(b.value - bias) <= 3.0 * b.sigma) ++biases_inside;
@@ -144,8 +149,11 @@ void RunConsistency(double bias, bool estimate, uint64_t first_seed) {
       bias, estimate ? "estimated" : "not estimated", nees.size(), trials,
       st.median, 100.0 * st.inside);
   if (estimate) {
-    std::printf("; bias within 3 sigma: %d of %d (%.1f%%)", biases_inside,
-                biases, 100.0 * biases_inside / std::max(1, biases));
+    std::printf(
+        "; bias within 3 sigma: %d of %d (%.1f%%); separable %d of %d "
+        "(largest motion inflation %.3g)",
+        biases_inside, biases, 100.0 * biases_inside / std::max(1, biases),
+        biases, all_biases, max_motion);
   }
   std::printf("\n");
   EXPECT_GE(nees.size(), 90u);
@@ -303,11 +311,13 @@ TEST(TeamAntennaBiasTest, NeverMovingThreeAntennasIsOk) {
 // Bias not separable from the geometry: B at 12 m, one antenna each, both
 // moving within a metre. The ranges then all change like the distance
 // along one line of sight, so a bias is matched by moving B along it: the
-// bias is reported not observable (its variance inflation above
-// TeamOptions::max_bias_variance_inflation, 4e5 here), with a message. With
-// B at 2 m and A circling 1.5 m the distances span 0.6-3.6 m and separate
-// it (inflation 74, sigma 8.6 times the known-geometry one; the simulated
-// teams above: 1.3-5).
+// bias is reported not separable (its motion inflation, the variance with
+// exact odometry over the known-geometry variance, above
+// TeamOptions::max_bias_variance_inflation), with a message naming its
+// sigma. With B at 2 m and A circling 1.5 m the distances span 0.6-3.6 m
+// and separate it. The motion inflation is checked against an independent
+// computation: the 4 x 4 information of (B's frame, bias) from numerical
+// derivatives of the ranges with the node poses at the truth.
 TEST(TeamAntennaBiasTest, BiasNotSeparableWhenTheRangesBarelyVary) {
   for (double distance : {12.0, 2.0}) {
     const double radius = distance > 10.0 ? 0.5 : 1.5;
@@ -351,18 +361,121 @@ TEST(TeamAntennaBiasTest, BiasNotSeparableWhenTheRangesBarelyVary) {
     const TeamRangeBias& bias = r.range_biases[0];
     std::printf(
         "B at %.1f m: bias %.3f sigma %.4f (%.1f times the known-"
-        "geometry sigma), observable %d\n",
+        "geometry sigma), motion inflation %.4g, marginal variance ratio "
+        "%.4g, observable %d\n",
         distance, bias.value, bias.sigma, bias.sigma / (0.02 / std::sqrt(n)),
-        bias.observable);
+        bias.motion_inflation, bias.variance_inflation, bias.observable);
+    EXPECT_NEAR(bias.known_geometry_sigma, 0.02 / std::sqrt(n), 1e-12);
+    // Independent: the information of (t_x, t_y, theta of B's frame, bias)
+    // from central differences of the range model, at the estimate (the
+    // frame and both robots' refined node poses).
+    ASSERT_EQ(r.robots[0].poses.size(), static_cast<size_t>(n));
+    ASSERT_EQ(r.robots[1].poses.size(), static_cast<size_t>(n));
+    Eigen::MatrixXd jac(n, 4);
+    for (int k = 0; k < n; ++k) {
+      auto range = [&](const Eigen::Vector4d& x) {
+        const Pose2 frame{x[0], x[1], x[2]};
+        return (r.robots[0].poses[k].Transform(antenna) -
+                frame.Compose(r.robots[1].poses[k]).Transform(antenna))
+                   .norm() +
+               x[3];
+      };
+      const Pose2& f = r.robots[1].frame;
+      const Eigen::Vector4d x0(f.x, f.y, f.theta, bias.value);
+      for (int c = 0; c < 4; ++c) {
+        const Eigen::Vector4d h = 1e-6 * Eigen::Vector4d::Unit(c);
+        jac(k, c) = (range(x0 + h) - range(x0 - h)) / (2e-6 * 0.02);
+      }
+    }
+    const Eigen::Matrix4d info = jac.transpose() * jac;
+    const double independent = info(3, 3) * info.inverse()(3, 3);
+    EXPECT_NEAR(std::log(bias.motion_inflation), std::log(independent), 1e-3)
+        << independent;
+    EXPECT_LE(bias.motion_inflation, bias.variance_inflation * (1 + 1e-6));
     if (distance > 10.0) {
       EXPECT_FALSE(bias.observable);
       EXPECT_NE(bias.message.find("not separable"), std::string::npos)
           << bias.message;
+      EXPECT_NE(bias.message.find("sigma "), std::string::npos) << bias.message;
+      EXPECT_GT(bias.motion_inflation, 100.0);
+      // The flag and the sigma agree: wider than 10 known-geometry sigmas.
+      EXPECT_GT(bias.sigma, 10.0 * bias.known_geometry_sigma);
     } else {
       EXPECT_TRUE(bias.observable) << bias.message;
       EXPECT_LT(std::abs(bias.value - 0.15), 3.0 * bias.sigma);
     }
   }
+}
+
+// Exactly not separable: A never moves (one node) and has two antennas
+// 0.6 m apart; B's antenna (at its centre) is only ever ranged on four rays
+// from A's antennas in the two directions (cos a, +-sin a). Every range's
+// derivative with respect to B's position is one of those two directions,
+// so moving B's frame by (1 / cos a, 0) lengthens every range by exactly 1,
+// as a bias does. Without a bias the same ranges determine B (their frame
+// Jacobian has rank 3); with one, the bias is flagged with an infinite
+// motion inflation and, the joint problem being rank deficient, no sigma.
+TeamProblem RaysProblem(double bias) {
+  const double a = 0.5;
+  const Pose2 frame_b{5.0, 0.5, 0.7};
+  const std::vector<Eigen::Vector2d> antennas = {Eigen::Vector2d(0.0, 0.3),
+                                                 Eigen::Vector2d(0.0, -0.3)};
+  TeamProblem p;
+  TeamRobot ra, rb;
+  ra.id = "A";
+  rb.id = "B";
+  ra.odometry.poses = {Pose2()};
+  for (int dir = 0; dir < 2; ++dir) {
+    const Eigen::Vector2d n(std::cos(a), dir == 0 ? std::sin(a) : -std::sin(a));
+    for (int k = 0; k < 2; ++k) {
+      for (double rho : {3.0, 4.0, 5.0, 6.0}) {
+        const Eigen::Vector2d q = antennas[k] + rho * n;
+        const double heading = 0.3 * rb.odometry.poses.size();
+        const Pose2 world{q.x(), q.y(), heading};
+        rb.odometry.poses.push_back(frame_b.Inverse().Compose(world));
+        if (rb.odometry.poses.size() > 1) {
+          rb.odometry.increment_covariances.push_back(
+              1e-6 * Eigen::Matrix3d::Identity());
+        }
+        TeamRange r;
+        r.robot_a = 0;
+        r.node_a = 0;
+        r.robot_b = 1;
+        r.node_b = static_cast<int>(rb.odometry.poses.size()) - 1;
+        r.antenna_a = antennas[k];
+        r.sigma = 0.02;
+        r.range = rho + bias;
+        p.ranges.push_back(r);
+      }
+    }
+  }
+  p.robots = {ra, rb};
+  return p;
+}
+
+TEST(TeamAntennaBiasTest, BiasExactlyNotSeparableOnRaysIsFlagged) {
+  const TeamResult plain = EstimateTeam(RaysProblem(0.0));
+  EXPECT_TRUE(plain.robots[1].status.ok()) << plain.robots[1].status.ToString();
+  TeamProblem p = RaysProblem(0.15);
+  p.estimate_range_bias = true;
+  const TeamResult r = EstimateTeam(p);
+  ASSERT_EQ(r.range_biases.size(), 1u) << r.status.ToString();
+  const TeamRangeBias& bias = r.range_biases[0];
+  std::printf("rays: motion inflation %.4g, sigma %.4g, B %s\n",
+              bias.motion_inflation, bias.sigma,
+              r.robots[1].status.ToString().c_str());
+  EXPECT_FALSE(bias.observable);
+  EXPECT_GT(bias.motion_inflation, 1e8);
+  EXPECT_NE(bias.message.find("not separable"), std::string::npos)
+      << bias.message;
+  // Consistent with the sigma: none, or one far wider than the ranges'.
+  if (std::isfinite(bias.sigma)) {
+    EXPECT_GT(bias.sigma, 100.0 * bias.known_geometry_sigma);
+  } else {
+    EXPECT_NE(bias.message.find("no sigma"), std::string::npos) << bias.message;
+  }
+  // And so is B's frame: it trades with the bias along (1 / cos a, 0).
+  EXPECT_FALSE(r.robots[1].status.ok()) << r.robots[1].status.ToString();
 }
 
 // A pair with two ranges in the joint problem (its robots connected

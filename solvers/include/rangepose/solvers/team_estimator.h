@@ -138,12 +138,14 @@ struct TeamOptions {
   // units of the RMS range, heading in radians). Default 0.5.
   double max_standard_deviation = 0.5;
   // With TeamProblem::estimate_range_bias: a pair's bias is reported not
-  // observable (TeamRangeBias::observable false) when its marginal variance
-  // exceeds this many times the variance it would have with every pose
-  // known (1 / sum of 1 / sigma_i^2 over its ranges), i.e. when its
-  // correlation with the geometry in the joint information is above
-  // sqrt(1 - 1 / this). Default 100 (correlation 0.995; the sigma then is
-  // 10 times the known-geometry one).
+  // separable from the geometry (TeamRangeBias::observable false) when its
+  // motion inflation (TeamRangeBias::motion_inflation: its variance with the
+  // frames estimated and the node poses as the odometry gives them, over
+  // its variance with the frames known too) exceeds this, i.e. when the
+  // multiple correlation of its Jacobian column with the frames' is above
+  // sqrt(1 - 1 / this). Default 100 (correlation 0.995: even with exact
+  // odometry the sigma would be 10 times the known-geometry one). Must be
+  // >= 1; inf never flags.
   double max_bias_variance_inflation = 100.0;
   // Start the joint problem from these frames (one per robot, pose of its
   // frame in the reference's; the reference's is ignored) instead of the
@@ -232,9 +234,28 @@ struct TeamRangeBias {
   int robot_a = 0;  // robot_a < robot_b
   int robot_b = 1;
   double value = 0.0;  // m
-  double sigma = 0.0;  // m, marginal standard deviation
+  // m, marginal standard deviation (frames, node poses and the other
+  // biases estimated); NaN without a covariance.
+  double sigma = 0.0;
+  // m, its standard deviation with every frame and pose known,
+  // 1 / sqrt(sum_i sigma_i^-2) over its ranges.
+  double known_geometry_sigma = 0.0;
+  // sigma^2 / known_geometry_sigma^2: how much the geometry and the
+  // odometry widen it (grows with the number of ranges when the odometry
+  // dominates; a diagnostic, not the separability test). NaN without sigma.
+  double variance_inflation = 0.0;
+  // The separability test (TeamOptions::max_bias_variance_inflation): its
+  // variance with the frames estimated and the node poses held at the
+  // optimum, over known_geometry_sigma^2 (1 / (1 - rho^2), rho the multiple
+  // correlation of its column with the frames' in the whitened range
+  // Jacobian); a property of the motion and antennas. inf when a shift of
+  // the frames matches a bias exactly. <= variance_inflation. NaN when the
+  // bias was not estimated.
+  double motion_inflation = 0.0;
   // false when the motion does not separate the bias from the geometry
-  // (its marginal standard deviation is wide); `message` says why.
+  // (motion_inflation above TeamOptions::max_bias_variance_inflation), when
+  // it was not estimated (fewer than min_pair_ranges ranges) or has no
+  // covariance; `message` says which.
   bool observable = true;
   std::string message;
 };
