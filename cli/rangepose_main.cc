@@ -230,8 +230,10 @@ void PrintHelp() {
 }
 
 Status ReadInput(const std::string& path, std::string* text) {
-  const bool is_stdin = path == "-";
-  std::FILE* file = is_stdin ? stdin : std::fopen(path.c_str(), "rb");
+  // Standard input may already have been read by the stream mode's
+  // detection (IsStreamInput), which keeps it.
+  if (path == "-") return ReadInputText(path, text);
+  std::FILE* file = std::fopen(path.c_str(), "rb");
   if (file == nullptr) {
     return Status::InvalidArgument("cannot open input file \"" + path +
                                    "\": " + std::strerror(errno));
@@ -250,8 +252,8 @@ Status ReadInput(const std::string& path, std::string* text) {
   }
   const bool read_error = std::ferror(file) != 0;
   const int read_errno = errno;
-  if (!is_stdin) std::fclose(file);
-  const std::string name = is_stdin ? "standard input" : "\"" + path + "\"";
+  std::fclose(file);
+  const std::string name = "\"" + path + "\"";
   if (too_large) {
     return Status::InvalidArgument("input " + name +
                                    " is larger than the limit of 256 MiB");

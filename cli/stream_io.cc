@@ -1,11 +1,13 @@
 #include "stream_io.h"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string>
 #include <vector>
 
 #include "json_io.h"
@@ -89,26 +91,57 @@ Status Field(const std::string& path, const json& object, const char* key,
     if (!_s.ok()) return _s;  \
   } while (false)
 
-Status ParseRobot(const std::string& path, const json& j, StreamRobot* robot) {
+Status ParseRobot(const std::string& path, const json& j,
+                  const std::string& csv_directory, StreamRobot* robot) {
   if (!j.is_object()) return TypeError(path, "an object", j);
-  RETURN_IF_ERROR(
-      CheckKeys(path, j, {"id", "odometry", "odometry_noise", "antennas"}));
+  RETURN_IF_ERROR(CheckKeys(
+      path, j,
+      {"id", "odometry", "odometry_csv", "odometry_noise", "antennas"}));
   const json* f = nullptr;
   RETURN_IF_ERROR(Field(path, j, "id", true, &f));
   RETURN_IF_ERROR(GetString(path + ".id", *f, &robot->id));
-  RETURN_IF_ERROR(Field(path, j, "odometry", true, &f));
-  const std::string odo = path + ".odometry";
-  if (!f->is_object()) return TypeError(odo, "an object", *f);
-  RETURN_IF_ERROR(CheckKeys(odo, *f, {"t", "x", "y", "theta"}));
-  const std::pair<const char*, std::vector<double>*> arrays[] = {
-      {"t", &robot->odometry.t},
-      {"x", &robot->odometry.x},
-      {"y", &robot->odometry.y},
-      {"theta", &robot->odometry.theta}};
-  for (const auto& [key, values] : arrays) {
-    const json* a = nullptr;
-    RETURN_IF_ERROR(Field(odo, *f, key, true, &a));
-    RETURN_IF_ERROR(GetNumbers(odo + "." + key, *a, values));
+  const json* csv = nullptr;
+  RETURN_IF_ERROR(Field(path, j, "odometry_csv", false, &csv));
+  RETURN_IF_ERROR(Field(path, j, "odometry", false, &f));
+  if (csv != nullptr && f != nullptr) {
+    return Status::InvalidArgument(
+        path + ": has both odometry and odometry_csv; give one of them");
+  }
+  if (csv != nullptr) {
+    std::string file;
+    RETURN_IF_ERROR(GetString(path + ".odometry_csv", *csv, &file));
+    if (file.empty()) {
+      return Status::InvalidArgument(path +
+                                     ".odometry_csv is empty; give the path "
+                                     "of a CSV file with columns t,x,y,theta");
+    }
+    if (file[0] != '/' && !csv_directory.empty()) {
+      file = csv_directory + "/" + file;
+    }
+    const Status s = ReadOdometryCsv(file, &robot->odometry);
+    if (!s.ok()) {
+      return Status::InvalidArgument(path + ".odometry_csv: " + s.message());
+    }
+  } else {
+    if (f == nullptr) {
+      return Status::InvalidArgument(
+          path +
+          ".odometry: missing (give \"odometry\": {\"t\": [..], ..} "
+          "or \"odometry_csv\": \"file.csv\")");
+    }
+    const std::string odo = path + ".odometry";
+    if (!f->is_object()) return TypeError(odo, "an object", *f);
+    RETURN_IF_ERROR(CheckKeys(odo, *f, {"t", "x", "y", "theta"}));
+    const std::pair<const char*, std::vector<double>*> arrays[] = {
+        {"t", &robot->odometry.t},
+        {"x", &robot->odometry.x},
+        {"y", &robot->odometry.y},
+        {"theta", &robot->odometry.theta}};
+    for (const auto& [key, values] : arrays) {
+      const json* a = nullptr;
+      RETURN_IF_ERROR(Field(odo, *f, key, true, &a));
+      RETURN_IF_ERROR(GetNumbers(odo + "." + key, *a, values));
+    }
   }
   RETURN_IF_ERROR(Field(path, j, "odometry_noise", false, &f));
   if (f != nullptr) {
@@ -185,15 +218,6 @@ json DroppedJson(const std::vector<DroppedRange>& dropped) {
   return list;
 }
 
-bool ReadFile(const std::string& path, std::string* text) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  *text = buffer.str();
-  return static_cast<bool>(in) || in.eof();
-}
-
 std::string InputPath(int argc, char** argv) {
   std::string value;
   for (int i = 1; i < argc; ++i) {
@@ -209,14 +233,164 @@ std::string InputPath(int argc, char** argv) {
 }
 
 const char kStreamUsage[] =
-    "rangepose --input=STREAM.json [--output=FILE|-] [--reference=ID]\n"
+    "rangepose --input=STREAM.json|- [--output=FILE|-] [--reference=ID]\n"
     "          [--max_odometry_gap=SECONDS] [--no_covariance]\n"
     "Stream mode: robots' raw odometry and ranges (docs/streams.md); writes\n"
     "the team output plus dropped_ranges (and range_bias when estimated).\n"
     "Exit status: 0 all ok, 4 some ambiguous, 3 some unobservable (the\n"
     "others answered), 2 bad input, 1 internal.\n";
 
+// One CSV cell: surrounding blanks dropped.
+std::string Trim(const std::string& cell) {
+  const size_t begin = cell.find_first_not_of(" \t");
+  if (begin == std::string::npos) return "";
+  const size_t end = cell.find_last_not_of(" \t");
+  return cell.substr(begin, end - begin + 1);
+}
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) cells.push_back(Trim(cell));
+  if (!line.empty() && line.back() == ',') cells.push_back("");
+  return cells;
+}
+
 }  // namespace
+
+Status ReadInputText(const std::string& path, std::string* text) {
+  constexpr size_t kMaxBytes = size_t{256} << 20;  // as the two-robot mode
+  if (path != "-") {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+      return Status::InvalidArgument("cannot open input file \"" + path +
+                                     "\": " + std::strerror(errno));
+    }
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    if (!in && !in.eof()) {
+      return Status::InvalidArgument("cannot read input file \"" + path + "\"");
+    }
+    *text = buffer.str();
+    return Status::Ok();
+  }
+  // Read once for the whole process: the mode detection reads it before the
+  // mode does.
+  static bool read = false;
+  static Status status;
+  static std::string kept;
+  if (!read) {
+    read = true;
+    std::vector<char> buffer(1 << 16);
+    while (true) {
+      const size_t got = std::fread(buffer.data(), 1, buffer.size(), stdin);
+      if (got == 0) break;
+      if (kept.size() + got > kMaxBytes) {
+        status = Status::InvalidArgument(
+            "input standard input is larger than the limit of 256 MiB");
+        break;
+      }
+      kept.append(buffer.data(), got);
+    }
+    if (status.ok() && std::ferror(stdin) != 0) {
+      status = Status::InvalidArgument(
+          std::string("cannot read input standard input: ") +
+          std::strerror(errno));
+    }
+  }
+  if (!status.ok()) return status;
+  *text = kept;
+  return Status::Ok();
+}
+
+Status ReadOdometryCsv(const std::string& path, OdometryStream* odometry) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return Status::InvalidArgument("cannot open \"" + path +
+                                   "\": " + std::strerror(errno) +
+                                   " (a relative path is relative to the "
+                                   "stream document's folder)");
+  }
+  const char* const names[4] = {"t", "x", "y", "theta"};
+  std::vector<double>* const columns[4] = {&odometry->t, &odometry->x,
+                                           &odometry->y, &odometry->theta};
+  for (std::vector<double>* c : columns) c->clear();
+  int index[4] = {-1, -1, -1, -1};
+  size_t header_cells = 0;
+  bool header = false;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string where = path + ":" + std::to_string(number);
+    if (Trim(line).empty()) continue;
+    const std::vector<std::string> cells = SplitCsvLine(line);
+    if (!header) {
+      header = true;
+      header_cells = cells.size();
+      for (size_t c = 0; c < cells.size(); ++c) {
+        for (int k = 0; k < 4; ++k) {
+          if (cells[c] != names[k]) continue;
+          if (index[k] >= 0) {
+            return Status::InvalidArgument(
+                where + ": the header names column '" + cells[c] + "' twice");
+          }
+          index[k] = static_cast<int>(c);
+        }
+      }
+      for (int k = 0; k < 4; ++k) {
+        if (index[k] < 0) {
+          return Status::InvalidArgument(
+              where + ": the header has no column '" + names[k] +
+              "' (it needs t,x,y,theta: time in s, pose in m, m, rad; got \"" +
+              line + "\")");
+        }
+      }
+      continue;
+    }
+    if (cells.size() != header_cells) {
+      return Status::InvalidArgument(
+          where + ": " + std::to_string(cells.size()) +
+          " cells, but the header has " + std::to_string(header_cells));
+    }
+    for (int k = 0; k < 4; ++k) {
+      const std::string& cell = cells[index[k]];
+      char* end = nullptr;
+      errno = 0;
+      const double value = std::strtod(cell.c_str(), &end);
+      if (cell.empty() || end != cell.c_str() + cell.size()) {
+        return Status::InvalidArgument(where + ": " + names[k] + " = '" + cell +
+                                       "' is not a number");
+      }
+      if (!std::isfinite(value)) {
+        return Status::InvalidArgument(where + ": " + names[k] + " = '" + cell +
+                                       "' is not finite");
+      }
+      if (k == 0 && !odometry->t.empty() && !(value > odometry->t.back())) {
+        std::ostringstream msg;
+        msg.precision(17);
+        msg << where << ": t = " << value
+            << " is not after the previous row's t = " << odometry->t.back()
+            << " (times must be strictly increasing)";
+        return Status::InvalidArgument(msg.str());
+      }
+      columns[k]->push_back(value);
+    }
+  }
+  if (in.bad()) return Status::InvalidArgument("cannot read \"" + path + "\"");
+  if (!header) {
+    return Status::InvalidArgument(
+        path +
+        ": empty; it needs a header line t,x,y,theta "
+        "and one row per odometry sample");
+  }
+  if (odometry->t.empty()) {
+    return Status::InvalidArgument(path +
+                                   ": no rows after the header; give one row "
+                                   "per odometry sample");
+  }
+  return Status::Ok();
+}
 
 bool IsStreamDocument(const std::string& text) {
   const json j = json::parse(text, nullptr, false);
@@ -224,8 +398,11 @@ bool IsStreamDocument(const std::string& text) {
   const auto robots = j.find("robots");
   if (robots == j.end() || !robots->is_array()) return false;
   for (const json& robot : *robots) {
-    if (robot.is_object() && robot.contains("odometry") &&
-        robot["odometry"].is_object()) {
+    if (!robot.is_object()) continue;
+    if (robot.contains("odometry") && robot["odometry"].is_object()) {
+      return true;
+    }
+    if (robot.contains("odometry_csv") && robot["odometry_csv"].is_string()) {
       return true;
     }
   }
@@ -233,7 +410,8 @@ bool IsStreamDocument(const std::string& text) {
 }
 
 Status ParseStreamJson(const std::string& text, StreamProblem* problem,
-                       StreamDocumentOptions* options) {
+                       StreamDocumentOptions* options,
+                       const std::string& csv_directory) {
   const json j = json::parse(text, nullptr, false);
   if (j.is_discarded()) {
     std::string detail;
@@ -258,8 +436,8 @@ Status ParseStreamJson(const std::string& text, StreamProblem* problem,
   if (!f->is_array()) return TypeError("robots", "an array", *f);
   p.robots.resize(f->size());
   for (size_t r = 0; r < f->size(); ++r) {
-    RETURN_IF_ERROR(
-        ParseRobot("robots[" + std::to_string(r) + "]", (*f)[r], &p.robots[r]));
+    RETURN_IF_ERROR(ParseRobot("robots[" + std::to_string(r) + "]", (*f)[r],
+                               csv_directory, &p.robots[r]));
   }
   RETURN_IF_ERROR(Field("", j, "ranges", true, &f));
   if (!f->is_array()) return TypeError("ranges", "an array", *f);
@@ -364,7 +542,11 @@ std::string StreamReportJson(const StreamResult& result) {
               {"to", result.team.robots[b.robot_b].id},
               {"value", NumberOrNull(b.value)},
               {"sigma", NumberOrNull(b.sigma)},
-              {"observable", b.observable}};
+              {"observable", b.observable},
+              {"known_geometry_sigma", NumberOrNull(b.known_geometry_sigma)},
+              // null when infinite (a shift of the frames matches a bias
+              // exactly) or when the bias was not estimated
+              {"motion_inflation", NumberOrNull(b.motion_inflation)}};
       if (!b.message.empty()) bj["message"] = b.message;
       biases.push_back(bj);
     }
@@ -375,13 +557,14 @@ std::string StreamReportJson(const StreamResult& result) {
 
 bool IsStreamInput(int argc, char** argv) {
   const std::string path = InputPath(argc, argv);
-  if (path.empty() || path == "-") return false;
+  if (path.empty()) return false;
   std::string text;
-  if (!ReadFile(path, &text)) return false;
+  if (!ReadInputText(path, &text).ok()) return false;
   if (IsStreamDocument(text)) return true;
   // Not valid JSON but written as a stream: let the stream reader say where.
   return json::parse(text, nullptr, false).is_discarded() &&
-         text.find("\"odometry\"") != std::string::npos;
+         (text.find("\"odometry\"") != std::string::npos ||
+          text.find("\"odometry_csv\"") != std::string::npos);
 }
 
 Status StreamOptionsFromFlags(const TeamFlags& flags,
@@ -427,16 +610,23 @@ int RunStreamCli(int argc, char** argv) {
   }
   if (!s.ok()) return FailReport(s, flags.output);
   std::string text;
-  if (!ReadFile(flags.input, &text)) {
-    return FailReport(Status::InvalidArgument("cannot read input file \"" +
-                                              flags.input + "\""),
-                      flags.output);
+  s = ReadInputText(flags.input, &text);
+  if (!s.ok()) return FailReport(s, flags.output);
+  // Messages name the input; odometry_csv paths are relative to its folder
+  // (to the current folder for standard input).
+  const bool is_stdin = flags.input == "-";
+  const std::string name = is_stdin ? "standard input" : flags.input;
+  std::string directory;
+  if (!is_stdin) {
+    const size_t slash = flags.input.find_last_of('/');
+    directory = slash == std::string::npos ? "." : flags.input.substr(0, slash);
+    if (directory.empty()) directory = "/";
   }
   StreamProblem problem;
   StreamDocumentOptions document;
-  s = ParseStreamJson(text, &problem, &document);
+  s = ParseStreamJson(text, &problem, &document, directory);
   if (!s.ok()) {
-    return FailReport(Status::InvalidArgument(flags.input + ": " + s.message()),
+    return FailReport(Status::InvalidArgument(name + ": " + s.message()),
                       flags.output);
   }
   StreamOptions options;
@@ -450,7 +640,7 @@ int RunStreamCli(int argc, char** argv) {
     }
     Status failure = result.status;
     if (failure.code() == StatusCode::kInvalidArgument) {
-      failure = Status::InvalidArgument(flags.input + ": " + failure.message());
+      failure = Status::InvalidArgument(name + ": " + failure.message());
     }
     return FailReport(failure, flags.output, extra);
   }

@@ -27,9 +27,25 @@ bool IsStreamDocument(const std::string& text);
 
 // Parses a stream document (schema in docs/streams.md). Errors name the
 // field's path, e.g. "robots[1].odometry.t[7]: expected a number, got
-// string". Values are checked by BuildTeamProblem, not here.
+// string". Values are checked by BuildTeamProblem, not here, except those
+// of an "odometry_csv" file (ReadOdometryCsv), which is read from
+// `csv_directory` when its path is relative (empty: the current folder).
 Status ParseStreamJson(const std::string& text, StreamProblem* problem,
-                       StreamDocumentOptions* options);
+                       StreamDocumentOptions* options,
+                       const std::string& csv_directory = "");
+
+// Reads a robot's odometry from a CSV file (a robot's "odometry_csv"): a
+// header line naming the columns t, x, y, theta (any order; other columns
+// are ignored), then one row per sample, cells separated by commas;
+// blank lines are skipped. A missing column, a row whose number of cells
+// differs from the header's, a cell that is not a finite number, and a time
+// not after the previous row's are kInvalidArgument naming "path:line".
+Status ReadOdometryCsv(const std::string& path, OdometryStream* odometry);
+
+// The text of the input `path`, or of standard input for "-". Standard
+// input is read once and kept for the process, so that the mode detection
+// (IsStreamInput) and the mode that then runs both see it. At most 256 MiB.
+Status ReadInputText(const std::string& path, std::string* text);
 
 // A stream document of `problem` (and the non-default fields of
 // `options`, when given), numbers rounded to `decimals` decimals;
@@ -50,8 +66,8 @@ Status StreamOptionsFromFlags(const TeamFlags& flags,
 // The output document of a stream result (on success of BuildTeamProblem).
 std::string StreamReportJson(const StreamResult& result);
 
-// True when the command line's --input names a file holding a stream
-// document (IsStreamDocument).
+// True when the command line's --input names a file, or "-" standard input,
+// holding a stream document (IsStreamDocument).
 bool IsStreamInput(int argc, char** argv);
 
 // Runs the stream mode: flags --input, --output, --reference,

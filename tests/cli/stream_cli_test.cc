@@ -2,8 +2,6 @@
 // rangepose executable on stream documents (exit codes, the team output,
 // dropped ranges, bad documents named by their path).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <Eigen/Cholesky>
 #include <cmath>
@@ -14,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "cli_runner.h"
 #include "rangepose/core/angle.h"
 #include "rangepose/testing/stream_simulation.h"
 #include "stream_io.h"
@@ -24,31 +23,9 @@ namespace {
 
 using nlohmann::json;
 
-std::string Dir() {
-  const char* tmp = std::getenv("TMPDIR");
-  return std::string(tmp != nullptr ? tmp : "/tmp") + "/rangepose_stream_cli_" +
-         std::to_string(::getpid());
-}
-
-struct CliRun {
-  int exit_code = -1;
-  std::string output;
-};
-
-CliRun RunCli(const std::string& flags) {
-  const std::string out = Dir() + "/out.json";
-  const std::string cmd = std::string(RANGEPOSE_CLI_PATH) + " " + flags +
-                          " --output=" + out + " 2>/dev/null";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(out);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.output = ss.str();
-  std::remove(out.c_str());
-  return r;
-}
+using cli_test::CliRun;
+using cli_test::Dir;
+using cli_test::RunCli;
 
 class StreamCliTest : public ::testing::Test {
  protected:
@@ -303,6 +280,198 @@ TEST_F(StreamCliTest, ReferenceDroppedRangesAndExitCodes) {
   // A flag of the pyfg mode is not a stream flag.
   run = RunCli("--input=" + path + " --skip_landmark_ranges");
   EXPECT_EQ(run.exit_code, 2);
+}
+
+// Odometry from CSV files (a robot's "odometry_csv"): a header naming t, x,
+// y, theta in any order, extra columns ignored, CRLF and blank lines
+// accepted; read back exactly.
+TEST_F(StreamCliTest, ReadsOdometryCsv) {
+  const std::string path = WriteFile(
+      "good.csv",
+      "theta, t,x,y,v\r\n0.1,0,1.5,-2,9\r\n\r\n0.2,0.02,1.5e0,-2.25,9\n"
+      "-3.1,0.04,1.75,-2.5,x\n");
+  OdometryStream odometry;
+  const Status s = ReadOdometryCsv(path, &odometry);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(odometry.t, (std::vector<double>{0.0, 0.02, 0.04}));
+  EXPECT_EQ(odometry.x, (std::vector<double>{1.5, 1.5, 1.75}));
+  EXPECT_EQ(odometry.y, (std::vector<double>{-2.0, -2.25, -2.5}));
+  EXPECT_EQ(odometry.theta, (std::vector<double>{0.1, 0.2, -3.1}));
+}
+
+// Every bad CSV is bad input naming the file and line.
+TEST_F(StreamCliTest, BadOdometryCsvIsNamedWithFileAndLine) {
+  const std::string header = "t,x,y,theta\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {"t,x,theta\n0,0,0\n", "bad.csv:1: the header has no column 'y'"},
+      {"t,x,y,theta,x\n0,0,0,0,0\n",
+       "bad.csv:1: the header names column 'x' twice"},
+      {header + "0,0,0,0\n0.1,0,abc,0\n",
+       "bad.csv:3: y = 'abc' is not a number"},
+      {header + "0,0,0,0\n0.1,0,0\n",
+       "bad.csv:3: 3 cells, but the header has 4"},
+      {header + "0,0,0,0\n0.1,0,0,0,5\n",
+       "bad.csv:3: 5 cells, but the header has 4"},
+      {header + "0,0,,0\n", "bad.csv:2: y = '' is not a number"},
+      {header + "0,nan,0,0\n", "bad.csv:2: x = 'nan' is not finite"},
+      {header + "0,0,0,1e999\n", "bad.csv:2: theta = '1e999' is not finite"},
+      {header + "0,0,0,0\n\n0,1,0,0\n",
+       "bad.csv:4: t = 0 is not after the previous row's t = 0"},
+      {header + "0,0,0,0 rad\n", "bad.csv:2: theta = '0 rad' is not a number"},
+      {header, "bad.csv: no rows after the header"},
+      {"", "bad.csv: empty"},
+  };
+  for (const auto& [text, message] : cases) {
+    const std::string path = WriteFile("bad.csv", text);
+    OdometryStream odometry;
+    const Status s = ReadOdometryCsv(path, &odometry);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << text;
+    EXPECT_NE(s.message().find(message), std::string::npos)
+        << s.message() << "\n  expected: " << message;
+  }
+  OdometryStream odometry;
+  const Status missing = ReadOdometryCsv(Dir() + "/none.csv", &odometry);
+  EXPECT_EQ(missing.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(missing.message().find("cannot open"), std::string::npos);
+}
+
+// The csv form of the robots' odometry (paths relative to the document's
+// folder) gives the same answer as the inline arrays; a bad CSV or both
+// forms at once exit 2 with the robot, the file and the line.
+TEST_F(StreamCliTest, OdometryCsvThroughTheCommandLine) {
+  sim::StreamSimulationOptions options;
+  options.num_robots = 3;
+  options.duration = 6.0;
+  std::mt19937_64 rng(23);
+  sim::StreamSimulation sim;
+  ASSERT_TRUE(sim::SimulateStream(options, &rng, &sim).ok());
+  const std::string inline_path =
+      WriteFile("inline.json", StreamDocumentJson(sim.problem, nullptr, 17));
+  json doc = json::parse(StreamDocumentJson(sim.problem, nullptr, 17));
+  ASSERT_EQ(std::system(("mkdir -p " + Dir() + "/logs").c_str()), 0);
+  for (size_t r = 0; r < sim.problem.robots.size(); ++r) {
+    const OdometryStream& o = sim.problem.robots[r].odometry;
+    std::ostringstream csv;
+    csv.precision(17);
+    csv << "t,x,y,theta\n";
+    for (size_t k = 0; k < o.t.size(); ++k) {
+      csv << o.t[k] << "," << o.x[k] << "," << o.y[k] << "," << o.theta[k]
+          << "\n";
+    }
+    const std::string name = "odometry_" + std::to_string(r) + ".csv";
+    WriteFile("logs/" + name, csv.str());
+    doc["robots"][r].erase("odometry");
+    doc["robots"][r]["odometry_csv"] = "logs/" + name;
+  }
+  const std::string csv_path = WriteFile("csv.json", doc.dump());
+  const CliRun a = RunCli("--input=" + inline_path);
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  // The test runs in the build folder: the csv paths are the document's.
+  const CliRun b = RunCli("--input=" + csv_path);
+  ASSERT_EQ(b.exit_code, 0) << b.output;
+  const json ja = json::parse(a.output), jb = json::parse(b.output);
+  // Equal up to rounding: two runs of the same input may differ in the
+  // last bits (ceres::Covariance orders its blocks by address).
+  ASSERT_EQ(ja["robots"].size(), jb["robots"].size());
+  for (size_t k = 0; k < ja["robots"].size(); ++k) {
+    for (const char* c : {"x", "y", "theta"}) {
+      EXPECT_NEAR(ja["robots"][k]["pose"][c].get<double>(),
+                  jb["robots"][k]["pose"][c].get<double>(), 1e-9)
+          << c;
+    }
+  }
+  // A bad cell in robot 1's file.
+  WriteFile("logs/odometry_1.csv", "t,x,y,theta\n0,0,0,0\n0.02,0,zero,0\n");
+  CliRun run = RunCli("--input=" + csv_path);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("robots[1].odometry_csv: " + Dir() +
+                            "/logs/odometry_1.csv:3: y = 'zero' is not a "
+                            "number"),
+            std::string::npos)
+      << run.output;
+  // A missing file, and both forms at once.
+  doc["robots"][1]["odometry_csv"] = "logs/none.csv";
+  run = RunCli("--input=" + WriteFile("missing.json", doc.dump()));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("robots[1].odometry_csv: cannot open"),
+            std::string::npos)
+      << run.output;
+  json both = json::parse(StreamDocumentJson(sim.problem, nullptr, 17));
+  both["robots"][0]["odometry_csv"] = "logs/odometry_0.csv";
+  run = RunCli("--input=" + WriteFile("both.json", both.dump()));
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.output.find("robots[0]: has both odometry and odometry_csv"),
+            std::string::npos)
+      << run.output;
+}
+
+// A stream document on standard input (--input=-) is detected and answered
+// as from a file; a bad one exits 2 naming standard input.
+TEST_F(StreamCliTest, StreamFromStandardInput) {
+  const std::string example =
+      std::string(RANGEPOSE_EXAMPLES_DIR) + "/stream_three_robots.json";
+  const CliRun file = RunCli("--input=" + example);
+  const CliRun piped = RunCli("--input=-", example);
+  ASSERT_EQ(file.exit_code, 0) << file.output;
+  ASSERT_EQ(piped.exit_code, 0) << piped.output;
+  const json a = json::parse(file.output), b = json::parse(piped.output);
+  EXPECT_EQ(b["status"], "ok");
+  EXPECT_TRUE(b.contains("dropped_ranges"));  // the stream mode's output
+  ASSERT_EQ(a["robots"].size(), 2u);
+  ASSERT_EQ(b["robots"].size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {  // equal up to rounding, as above
+    EXPECT_EQ(a["robots"][k]["id"], b["robots"][k]["id"]);
+    for (const char* c : {"x", "y", "theta"}) {
+      EXPECT_NEAR(a["robots"][k]["pose"][c].get<double>(),
+                  b["robots"][k]["pose"][c].get<double>(), 1e-9)
+          << c;
+    }
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        EXPECT_NEAR(a["robots"][k]["covariance"][i][j].get<double>(),
+                    b["robots"][k]["covariance"][i][j].get<double>(), 1e-12);
+      }
+    }
+  }
+  std::string text = SmallDocument();
+  text.replace(text.find("\"t\": [0, 1, 2]"), 14, "\"t\": [0, 1, null]");
+  const CliRun bad = RunCli("--input=-", WriteFile("bad.json", text));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.output.find("standard input: robots[0].odometry.t[2]: "
+                            "expected a number"),
+            std::string::npos)
+      << bad.output;
+}
+
+// With estimate_range_bias: one range_bias entry per pair, its fields those
+// of TeamRangeBias; observable exactly when the motion inflation is at most
+// the default threshold, and then the truth within 3 sigma.
+TEST_F(StreamCliTest, RangeBiasOutput) {
+  sim::StreamSimulationOptions options;
+  options.num_robots = 3;
+  options.duration = 10.0;
+  options.antennas.assign(3, {{"left", Eigen::Vector2d(0.0, 0.2)},
+                              {"right", Eigen::Vector2d(0.0, -0.2)}});
+  options.range_bias = 0.15;
+  options.estimate_range_bias = true;
+  std::mt19937_64 rng(6001);
+  sim::StreamSimulation sim;
+  ASSERT_TRUE(sim::SimulateStream(options, &rng, &sim).ok());
+  const CliRun run = RunCli(
+      "--input=" +
+      WriteFile("bias.json", StreamDocumentJson(sim.problem, nullptr, 17)));
+  ASSERT_NE(run.exit_code, 2) << run.output;
+  const json out = json::parse(run.output);
+  ASSERT_EQ(out["range_bias"].size(), 3u) << run.output;
+  for (const json& b : out["range_bias"]) {
+    const double sigma = b["sigma"], known = b["known_geometry_sigma"];
+    const double motion = b["motion_inflation"];
+    EXPECT_GT(known, 0.0);
+    EXPECT_GE(sigma * sigma, motion * known * known * (1.0 - 1e-6));
+    EXPECT_EQ(b["observable"].get<bool>(), motion <= 100.0);
+    EXPECT_EQ(b.contains("message"), !b["observable"].get<bool>());
+    EXPECT_LT(std::abs(b["value"].get<double>() - 0.15), 3.0 * sigma);
+  }
 }
 
 }  // namespace
