@@ -14,35 +14,15 @@
 #include <string>
 #include <vector>
 
+#include "cli_runner.h"
+
 namespace {
 
 using nlohmann::json;
 
-std::string Dir() {
-  const char* tmp = std::getenv("TMPDIR");
-  return std::string(tmp != nullptr ? tmp : "/tmp") + "/rangepose_online_cli_" +
-         std::to_string(::getpid());
-}
-
-struct CliRun {
-  int exit_code = -1;
-  std::string output;
-};
-
-CliRun RunCli(const std::string& flags) {
-  const std::string out = Dir() + "/out.json";
-  const std::string cmd = std::string(RANGEPOSE_CLI_PATH) + " " + flags +
-                          " --output=" + out + " 2>/dev/null";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(out);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.output = ss.str();
-  std::remove(out.c_str());
-  return r;
-}
+using rangepose::cli_test::CliRun;
+using rangepose::cli_test::Dir;
+using rangepose::cli_test::RunCli;
 
 std::vector<json> Lines(const std::string& text) {
   std::vector<json> lines;

@@ -1,8 +1,6 @@
 // The rangepose executable in team mode (.pyfg inputs): exit codes and the
 // team JSON, on simulated teams with known truth written as pyfg files.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <Eigen/Cholesky>
 #include <cmath>
@@ -13,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "cli_runner.h"
 #include "pyfg_io.h"
 #include "rangepose/core/angle.h"
 #include "rangepose/testing/team_simulation.h"
@@ -22,31 +21,9 @@ namespace rangepose {
 namespace cli {
 namespace {
 
-std::string Dir() {
-  const char* tmp = std::getenv("TMPDIR");
-  return std::string(tmp != nullptr ? tmp : "/tmp") + "/rangepose_team_cli_" +
-         std::to_string(::getpid());
-}
-
-struct CliRun {
-  int exit_code = -1;
-  std::string output;
-};
-
-CliRun RunCli(const std::string& flags) {
-  const std::string out = Dir() + "/out.json";
-  const std::string cmd = std::string(RANGEPOSE_CLI_PATH) + " " + flags +
-                          " --output=" + out + " 2>/dev/null";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(out);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.output = ss.str();
-  std::remove(out.c_str());
-  return r;
-}
+using cli_test::CliRun;
+using cli_test::Dir;
+using cli_test::RunCli;
 
 class TeamCliTest : public ::testing::Test {
  protected:
