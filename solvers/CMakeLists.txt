@@ -9,6 +9,7 @@ add_library(rangepose_solvers STATIC
   src/online_estimator.cc
   src/online_replay.cc
   src/online_warm.cc
+  src/online_window.cc
   src/initialization.cc
   src/input_checks.cc
   src/outlier_stage.cc

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "online_warm.h"
+#include "online_window.h"
 #include "rangepose/core/statistics.h"
 #include "rangepose/globalinit/odometry.h"
 #include "stopwatch.h"
@@ -159,7 +160,14 @@ Status OnlineEstimator::Create(const std::vector<OnlineRobot>& robots,
 
 OnlineEstimator::OnlineEstimator(const std::vector<OnlineRobot>& robots,
                                  const OnlineOptions& options)
-    : robots_(robots), options_(options), odometry_(robots.size()) {}
+    : robots_(robots), options_(options), odometry_(robots.size()) {
+  std::vector<OdometryNoiseModel> noise;
+  for (const OnlineRobot& robot : robots) noise.push_back(robot.noise);
+  window_problem_ = std::make_unique<internal::OnlineWindowProblem>(
+      noise, options.stream.increment_variance_floor);
+}
+
+OnlineEstimator::~OnlineEstimator() = default;
 
 int OnlineEstimator::RobotIndex(const std::string& id) const {
   for (size_t r = 0; r < robots_.size(); ++r) {
@@ -323,6 +331,15 @@ void OnlineEstimator::Flush(bool final_flush) {
     }
     if (wait) break;
     window_.push_back(p);
+    {
+      auto antenna = [&](int r, const std::string& name) -> Eigen::Vector2d {
+        if (name.empty()) return Eigen::Vector2d::Zero();
+        return robots_[r].antennas.at(name);
+      };
+      window_problem_->Push(t, p.a, p.b, antenna(p.a, p.range.from_antenna),
+                            antenna(p.b, p.range.to_antenna), p.range.range,
+                            p.range.sigma, odometry_[p.a], odometry_[p.b]);
+    }
     pending_.pop_front();
     ++new_ranges_;
     ++ranges_since_full_;
@@ -340,10 +357,12 @@ void OnlineEstimator::Flush(bool final_flush) {
 void OnlineEstimator::Trim() {
   while (static_cast<int>(window_.size()) > options_.window) {
     window_.pop_front();
+    window_problem_->Pop();
   }
   while (!window_.empty() && window_.back().range.t - window_.front().range.t >
                                  options_.window_seconds) {
     window_.pop_front();
+    window_problem_->Pop();
   }
   // Odometry back to the first range that may still need it, and
   // odometry_history_seconds before the newest sample; the last sample at or
@@ -381,6 +400,32 @@ StreamProblem OnlineEstimator::WindowProblem() const {
 
 StreamOptions OnlineEstimator::WindowStreamOptions() const {
   return options_.stream;
+}
+
+Status OnlineEstimator::WindowTeamProblem(StreamTeamProblem* out) const {
+  if (out == nullptr) return Status::InvalidArgument("out must not be null");
+  std::vector<std::vector<Eigen::Matrix3d>> sqrt_information;
+  bool sqrt_information_ok = false;
+  return BuildWindowTeamProblem(out, &sqrt_information, &sqrt_information_ok);
+}
+
+Status OnlineEstimator::BuildWindowTeamProblem(
+    StreamTeamProblem* out,
+    std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information,
+    bool* sqrt_information_ok) const {
+  *sqrt_information_ok = false;
+  sqrt_information->clear();
+  if (window_.empty() || !window_problem_->EveryRobotHasANode()) {
+    // No range, or a robot without one (BuildTeamProblem gives it a node at
+    // its first odometry sample): from the stream.
+    return BuildTeamProblem(WindowProblem(), WindowStreamOptions(), out);
+  }
+  std::vector<std::string> ids;
+  ids.reserve(robots_.size());
+  for (const OnlineRobot& robot : robots_) ids.push_back(robot.id);
+  window_problem_->Build(ids, false, out, sqrt_information,
+                         sqrt_information_ok);
+  return Status::Ok();
 }
 
 OnlineResult OnlineEstimator::Update() {
@@ -500,10 +545,14 @@ OnlineResult OnlineEstimator::FullSolve(const std::string& reason,
 bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
                                 std::string* why_not) {
   internal::Stopwatch watch;
-  const StreamProblem problem = WindowProblem();
+  // The window's problem from the nodes kept between updates (the same as
+  // BuildTeamProblem(WindowProblem()), online_window.h); rebuilt from the
+  // stream when a robot has no range in the window.
   StreamTeamProblem built;
+  std::vector<std::vector<Eigen::Matrix3d>> sqrt_information;
+  bool sqrt_information_ok = false;
   const Status built_status =
-      BuildTeamProblem(problem, WindowStreamOptions(), &built);
+      BuildWindowTeamProblem(&built, &sqrt_information, &sqrt_information_ok);
   if (!built_status.ok()) {
     *why_not = "the window's problem: " + built_status.message();
     return false;
@@ -569,9 +618,10 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
       if (p.first == a && p.second == b) use[i] = false;
     }
   }
-  const Status solved = internal::SolveWarm(
-      team, reference, use, built.node_times, options_.warm_iterations,
-      options_.warm_tolerance, &s);
+  const Status solved =
+      internal::SolveWarm(team, reference, use, built.node_times,
+                          options_.warm_iterations, options_.warm_tolerance, &s,
+                          sqrt_information_ok ? &sqrt_information : nullptr);
   if (!solved.ok()) {
     *why_not = "status change: " + solved.message();
     return false;

@@ -225,7 +225,8 @@ class WarmSystem {
  public:
   WarmSystem(const TeamProblem& team, int reference,
              const std::vector<bool>& use_range,
-             const std::vector<std::vector<double>>& node_times)
+             const std::vector<std::vector<double>>& node_times,
+             const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information)
       : team_(team), reference_(reference), use_range_(use_range) {
     layout_ = MakeLayout(team, reference, node_times);
     const int m = static_cast<int>(team.robots.size());
@@ -236,9 +237,11 @@ class WarmSystem {
         term.robot = r;
         term.k = static_cast<int>(k);
         term.increment = Between(chain.poses[k - 1], chain.poses[k]);
-        if (!OdometrySqrtInformation(chain.increment_covariances[k - 1],
-                                     &term.sqrt_information)
-                 .ok()) {
+        if (sqrt_information != nullptr) {
+          term.sqrt_information = (*sqrt_information)[r][k];
+        } else if (!OdometrySqrtInformation(chain.increment_covariances[k - 1],
+                                            &term.sqrt_information)
+                        .ok()) {
           valid_ = false;
         }
         odometry_.push_back(term);
@@ -575,11 +578,12 @@ double WarmRangeResidual(const TeamRange& range,
       .residual;
 }
 
-Status SolveWarm(const TeamProblem& team, int reference,
-                 const std::vector<bool>& use_range,
-                 const std::vector<std::vector<double>>& node_times,
-                 int max_iterations, double tolerance, WarmSolution* s) {
-  WarmSystem system(team, reference, use_range, node_times);
+Status SolveWarm(
+    const TeamProblem& team, int reference, const std::vector<bool>& use_range,
+    const std::vector<std::vector<double>>& node_times, int max_iterations,
+    double tolerance, WarmSolution* s,
+    const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information) {
+  WarmSystem system(team, reference, use_range, node_times, sqrt_information);
   if (!system.valid()) {
     return Status::SolverFailure(
         "warm path: an odometry increment covariance is not SPD");

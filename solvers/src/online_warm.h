@@ -49,11 +49,16 @@ double WarmRangeResidual(const TeamRange& range,
 // below `tolerance` (the remaining error is then a fraction of it).
 // node_times[r][k] orders the variables. kSolverFailure when the normal
 // equations are singular (has_covariance false) or a step is not finite. The
-// team's chains must have SPD increment covariances.
+// team's chains must have SPD increment covariances. sqrt_information, when
+// given, holds per robot and node k >= 1 OdometrySqrtInformation of the
+// chain's increment_covariances[k - 1] (computed once per node by the
+// caller instead of at every solve).
 Status SolveWarm(const TeamProblem& team, int reference,
                  const std::vector<bool>& use_range,
                  const std::vector<std::vector<double>>& node_times,
-                 int max_iterations, double tolerance, WarmSolution* solution);
+                 int max_iterations, double tolerance, WarmSolution* solution,
+                 const std::vector<std::vector<Eigen::Matrix3d>>*
+                     sqrt_information = nullptr);
 
 }  // namespace internal
 }  // namespace rangepose

@@ -9,6 +9,7 @@
 #include "rangepose/core/angle.h"
 #include "rangepose/globalinit/odometry.h"
 #include "stream_checks.h"
+#include "stream_internal.h"
 
 namespace rangepose {
 namespace {
@@ -93,6 +94,20 @@ Eigen::Matrix3d PropagatedCovariance(const OdometryStream& o,
 }
 
 }  // namespace
+
+namespace internal {
+
+Pose2 StreamPoseAt(const OdometryStream& o, double t) {
+  return PoseAt(o, Locate(o.t, t));
+}
+
+Eigen::Matrix3d StreamIncrementCovariance(const OdometryStream& o,
+                                          const OdometryNoiseModel& noise,
+                                          double t0, double t1) {
+  return PropagatedCovariance(o, noise, Locate(o.t, t0), Locate(o.t, t1));
+}
+
+}  // namespace internal
 
 Pose2 InterpolatePose(double t0, const Pose2& a, double t1, const Pose2& b,
                       double t) {

@@ -51,6 +51,14 @@
 #include "rangepose/solvers/team_estimator.h"
 
 namespace rangepose {
+namespace internal {
+class OnlineWindowProblem;  // online_window.h
+// One kept odometry sample: the pose in the robot's odometry frame at t.
+struct OnlineSample {
+  double t;
+  Pose2 pose;
+};
+}  // namespace internal
 
 // A robot's static configuration: StreamRobot without the odometry samples.
 struct OnlineRobot {
@@ -145,6 +153,7 @@ class OnlineEstimator {
   static Status Create(const std::vector<OnlineRobot>& robots,
                        const OnlineOptions& options,
                        std::unique_ptr<OnlineEstimator>* out);
+  ~OnlineEstimator();
 
   // One odometry sample of robot `id` (its pose in its own odometry frame at
   // time t). Bad input (unknown robot, non-finite values, t not after the
@@ -174,6 +183,13 @@ class OnlineEstimator {
   // window's ranges.
   StreamProblem WindowProblem() const;
   StreamOptions WindowStreamOptions() const;
+  // The window's team problem, the same (to the bit) as
+  // BuildTeamProblem(WindowProblem(), WindowStreamOptions()), from the
+  // nodes kept between updates: each node's interpolated pose and increment
+  // covariance are computed once, when its first range enters the window
+  // (O(window) per call instead of the propagation over every odometry
+  // sample of the window).
+  Status WindowTeamProblem(StreamTeamProblem* out) const;
 
   // Memory: ranges in the window, held ranges, kept odometry samples of
   // robot r, and every range dropped so far (sequence number, reason; the
@@ -185,10 +201,7 @@ class OnlineEstimator {
   const OnlineOptions& options() const { return options_; }
 
  private:
-  struct Sample {
-    double t;
-    Pose2 pose;
-  };
+  using Sample = internal::OnlineSample;
   struct Range {
     int index;  // sequence number
     int a, b;   // robot indices
@@ -214,6 +227,12 @@ class OnlineEstimator {
   void Trim();
   OnlineResult FullSolve(const std::string& reason, int new_ranges);
   bool WarmSolve(int new_ranges, OnlineResult* result, std::string* why_not);
+  // WindowTeamProblem, and per robot and node k >= 1 the square-root
+  // information of its increment (ok false when not computed).
+  Status BuildWindowTeamProblem(
+      StreamTeamProblem* out,
+      std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information,
+      bool* sqrt_information_ok) const;
 
   std::vector<OnlineRobot> robots_;
   OnlineOptions options_;
@@ -229,6 +248,9 @@ class OnlineEstimator {
   OnlineResult last_;
   bool have_last_ = false;
   WarmState warm_;
+  // The window's nodes (interpolated poses, increment covariances) kept
+  // between updates; the warm path builds its problem from them.
+  std::unique_ptr<internal::OnlineWindowProblem> window_problem_;
 };
 
 }  // namespace rangepose
