@@ -185,12 +185,13 @@ RangeLinearization LinearizeRange(const TeamRange& range,
   return out;
 }
 
-// e = [C(th_a)^T (p_b - p_a) - m_t; wrap(th_b - th_a - m_th)], r = S e.
+// e = [C(th_a)^T (p_b - p_a) - m_t; wrap(th_b - th_a - m_th)], r = S e;
+// trig = (cos th_a, sin th_a).
 void LinearizeOdometry(const OdometryTerm& term, const Pose2& a, const Pose2& b,
-                       Eigen::Vector3d* r, Eigen::Matrix3d* ja,
-                       Eigen::Matrix3d* jb,
+                       const Eigen::Vector2d& trig, Eigen::Vector3d* r,
+                       Eigen::Matrix3d* ja, Eigen::Matrix3d* jb,
                        Eigen::Matrix<double, 6, 6>* curvature = nullptr) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
+  const double c = trig(0), s = trig(1);
   const double dx = b.x - a.x, dy = b.y - a.y;
   Eigen::Vector3d e(c * dx + s * dy - term.increment.x,
                     -s * dx + c * dy - term.increment.y,
@@ -253,7 +254,9 @@ class WarmSystem {
   bool valid() const { return valid_; }
   const Layout& layout() const { return layout_; }
 
-  double Cost(const WarmSolution& s) const {
+  // Also writes, per odometry term, (cos, sin) of its first pose's heading
+  // at s, which Linearize at the same state then reuses.
+  double Cost(const WarmSolution& s, std::vector<Eigen::Vector2d>* trig) const {
     const std::vector<Eigen::Matrix2d> rotations = FrameRotations(s.frames);
     double cost = 0.0;
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
@@ -263,10 +266,14 @@ class WarmSystem {
                            .residual;
       cost += 0.5 * r * r;
     }
-    for (const OdometryTerm& t : odometry_) {
+    trig->resize(odometry_.size());
+    for (size_t i = 0; i < odometry_.size(); ++i) {
+      const OdometryTerm& t = odometry_[i];
+      const Pose2& a = s.poses[t.robot][t.k - 1];
+      (*trig)[i] = Eigen::Vector2d(std::cos(a.theta), std::sin(a.theta));
       Eigen::Vector3d r;
-      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
-                        nullptr, nullptr);
+      LinearizeOdometry(t, a, s.poses[t.robot][t.k], (*trig)[i], &r, nullptr,
+                        nullptr);
       cost += 0.5 * r.squaredNorm();
     }
     return cost;
@@ -277,9 +284,10 @@ class WarmSystem {
   // terms). H's sparsity pattern is fixed (built in the constructor, the
   // same with and without the second-order terms): only its values are
   // written, at precomputed positions.
-  const Eigen::SparseMatrix<double>& Linearize(const WarmSolution& s,
-                                               bool second_order,
-                                               Eigen::VectorXd* g) {
+  // trig: as Cost wrote it at s.
+  const Eigen::SparseMatrix<double>& Linearize(
+      const WarmSolution& s, const std::vector<Eigen::Vector2d>& trig,
+      bool second_order, Eigen::VectorXd* g) {
     double* v = h_.valuePtr();
     std::fill(v, v + h_.nonZeros(), 0.0);
     ComputeRotations(s.frames, &rotations_);
@@ -309,8 +317,9 @@ class WarmSystem {
       Eigen::Vector3d r;
       Eigen::Matrix3d ja, jb;
       Eigen::Matrix<double, 6, 6> curvature;
-      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
-                        &ja, &jb, second_order ? &curvature : nullptr);
+      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k],
+                        trig[i], &r, &ja, &jb,
+                        second_order ? &curvature : nullptr);
       if (!second_order) curvature.setZero();
       const int ca = layout_.node_column[t.robot][t.k - 1];
       const int cb = layout_.node_column[t.robot][t.k];
@@ -594,19 +603,22 @@ Status SolveWarm(
   s->iterations = 0;
   s->converged = false;
   s->has_covariance = false;
-  double cost = system.Cost(*s);
+  // (cos, sin) of the odometry terms' headings at *s and at the trial.
+  std::vector<Eigen::Vector2d> trig, trial_trig;
+  double cost = system.Cost(*s, &trig);
   bool analyzed = false;
   for (int it = 0; it < max_iterations; ++it) {
     // Newton on the range terms (quadratic convergence near the minimum);
     // Gauss-Newton when that Hessian is not positive definite.
-    const Eigen::SparseMatrix<double>* h = &system.Linearize(*s, true, &g);
+    const Eigen::SparseMatrix<double>* h =
+        &system.Linearize(*s, trig, true, &g);
     if (!analyzed) {
       llt.Analyze(*h);
       analyzed = true;
     }
     bool factorized = llt.Factorize(*h);
     if (!factorized) {
-      h = &system.Linearize(*s, false, &g);
+      h = &system.Linearize(*s, trig, false, &g);
       factorized = llt.Factorize(*h);
     }
     if (!factorized) {
@@ -628,7 +640,7 @@ Status SolveWarm(
       trial.frames = s->frames;
       trial.poses = s->poses;
       ApplyStep(layout, step, scale, &trial);
-      trial_cost = system.Cost(trial);
+      trial_cost = system.Cost(trial, &trial_trig);
       if (trial_cost <= cost * (1.0 + 1e-12) + 1e-12) break;
     }
     const bool decreased = trial_cost <= cost * (1.0 + 1e-12) + 1e-12;
@@ -636,6 +648,7 @@ Status SolveWarm(
       s->frames = std::move(trial.frames);
       s->poses = std::move(trial.poses);
       cost = trial_cost;
+      trig.swap(trial_trig);
     }
     // The step's length in standard deviations: sqrt(step^T H step), with
     // H step = -g. Once below kNewtonSwitch the remaining error is about its
@@ -650,7 +663,7 @@ Status SolveWarm(
   // ceres::Covariance), here at the last iterate, and a last Gauss-Newton
   // step from it (converged when that step is below `tolerance`; the
   // covariance at the point it leaves differs to second order).
-  const Eigen::SparseMatrix<double>& h = system.Linearize(*s, false, &g);
+  const Eigen::SparseMatrix<double>& h = system.Linearize(*s, trig, false, &g);
   if (!analyzed) llt.Analyze(h);
   if (!llt.Factorize(h)) {
     return Status::SolverFailure(
@@ -663,7 +676,7 @@ Status SolveWarm(
     if (step.allFinite() && sigmas < 1.0) {
       WarmSolution trial = *s;
       ApplyStep(layout, step, 1.0, &trial);
-      const double trial_cost = system.Cost(trial);
+      const double trial_cost = system.Cost(trial, &trial_trig);
       if (trial_cost <= cost) {
         s->frames = std::move(trial.frames);
         s->poses = std::move(trial.poses);
