@@ -9,6 +9,8 @@
 // distribution: median_ms, p90_ms, max_ms (wall clock), cpu_median_ms (this
 // thread's CPU time), warm_iterations (mean Newton iterations) and
 // full_fraction (the fraction of updates that took the full path).
+// BM_OnlineUpdateRangeBias/window:200: the same with the range bias
+// estimated.
 #include <benchmark/benchmark.h>
 #include <time.h>
 
@@ -55,9 +57,11 @@ double ThreadCpuMs() {
 // Feeds the log range by range.
 class Feeder {
  public:
-  Feeder(const StreamProblem& log, int window) : log_(log) {
+  Feeder(const StreamProblem& log, int window, bool estimate_range_bias)
+      : log_(log) {
     OnlineOptions options;
     options.window = window;
+    options.estimate_range_bias = estimate_range_bias;
     if (!OnlineEstimator::Create(rangepose::OnlineRobots(log), options,
                                  &online_)
              .ok()) {
@@ -93,8 +97,9 @@ class Feeder {
 };
 
 // Replays until the window is full and the answer ok (untimed).
-std::unique_ptr<Feeder> Ready(int window) {
-  auto feeder = std::make_unique<Feeder>(Log().problem, window);
+std::unique_ptr<Feeder> Ready(int window, bool estimate_range_bias) {
+  auto feeder =
+      std::make_unique<Feeder>(Log().problem, window, estimate_range_bias);
   while (!feeder->Done()) {
     const OnlineResult r = feeder->Step();
     if (r.window_ranges >= window && r.status.ok()) return feeder;
@@ -102,16 +107,16 @@ std::unique_ptr<Feeder> Ready(int window) {
   std::abort();
 }
 
-void BM_OnlineUpdate(benchmark::State& state) {
+void Run(benchmark::State& state, bool estimate_range_bias) {
   const int window = static_cast<int>(state.range(0));
-  std::unique_ptr<Feeder> feeder = Ready(window);
+  std::unique_ptr<Feeder> feeder = Ready(window, estimate_range_bias);
   std::vector<double> ms, cpu_ms;
   int full = 0, not_ok = 0;
   double iterations = 0.0;
   for (auto _ : state) {
     if (feeder->Done()) {
       state.PauseTiming();
-      feeder = Ready(window);
+      feeder = Ready(window, estimate_range_bias);
       state.ResumeTiming();
     }
     const auto start = std::chrono::steady_clock::now();
@@ -138,9 +143,19 @@ void BM_OnlineUpdate(benchmark::State& state) {
   state.counters["full_fraction"] = static_cast<double>(full) / n;
   state.counters["not_ok_fraction"] = static_cast<double>(not_ok) / n;
 }
+void BM_OnlineUpdate(benchmark::State& state) { Run(state, false); }
 BENCHMARK(BM_OnlineUpdate)
     ->ArgName("window")
     ->Arg(50)
+    ->Arg(200)
+    ->Iterations(2000)
+    ->Unit(benchmark::kMillisecond);
+
+// The same with OnlineOptions::estimate_range_bias (one bias per pair; the
+// simulated log has none, which changes nothing in the cost of an update).
+void BM_OnlineUpdateRangeBias(benchmark::State& state) { Run(state, true); }
+BENCHMARK(BM_OnlineUpdateRangeBias)
+    ->ArgName("window")
     ->Arg(200)
     ->Iterations(2000)
     ->Unit(benchmark::kMillisecond);

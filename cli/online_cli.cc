@@ -89,6 +89,20 @@ std::string OnlineLineJson(const OnlineResult& result, int index) {
     }
   }
   line["robots"] = robots;
+  // With estimate_range_bias, as the stream mode's "range_bias".
+  if (!result.team.range_biases.empty()) {
+    json biases = json::array();
+    for (const TeamRangeBias& b : result.team.range_biases) {
+      json bj{{"from", result.team.robots[b.robot_a].id},
+              {"to", result.team.robots[b.robot_b].id},
+              {"value", Number(b.value)},
+              {"sigma", Number(b.sigma)},
+              {"observable", b.observable}};
+      if (!b.message.empty()) bj["message"] = b.message;
+      biases.push_back(bj);
+    }
+    line["range_bias"] = biases;
+  }
   return line.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
@@ -137,11 +151,7 @@ int RunOnlineCli(int argc, char** argv) {
   }
   s = StreamOptionsFromFlags(flags, document, problem, &options.stream);
   if (!s.ok()) return FailReport(s, flags.output);
-  if (problem.estimate_range_bias) {
-    std::fprintf(stderr,
-                 "rangepose: --online does not estimate the range bias; "
-                 "\"estimate_range_bias\" is ignored\n");
-  }
+  options.estimate_range_bias = problem.estimate_range_bias;
   std::unique_ptr<OnlineEstimator> online;
   s = OnlineEstimator::Create(OnlineRobots(problem), options, &online);
   if (!s.ok()) {

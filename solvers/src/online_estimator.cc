@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <utility>
 
@@ -395,6 +396,7 @@ StreamProblem OnlineEstimator::WindowProblem() const {
     p.robots.push_back(std::move(robot));
   }
   for (const Range& r : window_) p.ranges.push_back(r.range);
+  p.estimate_range_bias = options_.estimate_range_bias;
   return p;
 }
 
@@ -423,8 +425,8 @@ Status OnlineEstimator::BuildWindowTeamProblem(
   std::vector<std::string> ids;
   ids.reserve(robots_.size());
   for (const OnlineRobot& robot : robots_) ids.push_back(robot.id);
-  window_problem_->Build(ids, false, out, sqrt_information,
-                         sqrt_information_ok);
+  window_problem_->Build(ids, options_.estimate_range_bias, out,
+                         sqrt_information, sqrt_information_ok);
   return Status::Ok();
 }
 
@@ -535,6 +537,10 @@ OnlineResult OnlineEstimator::FullSolve(const std::string& reason,
     for (const TeamPairResult& p : result.team.pairs) {
       if (p.dropped) warm_.dropped_pairs.emplace_back(p.robot_a, p.robot_b);
     }
+    for (const TeamRangeBias& b : result.team.range_biases) {
+      warm_.biases[{std::min(b.robot_a, b.robot_b),
+                    std::max(b.robot_a, b.robot_b)}] = b.value;
+    }
   }
   ranges_since_full_ = 0;
   last_ = result;
@@ -618,6 +624,55 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
       if (p.first == a && p.second == b) use[i] = false;
     }
   }
+  // The biases (as EstimateTeam: one per pair, in (a, b) order, for pairs
+  // with at least min_pair_ranges ranges in the window; here only those with
+  // a range in the problem), started from the last answer's.
+  struct BiasPair {
+    int a, b;
+    int ranges = 0, used = 0;
+    double information = 0.0;  // sum of 1 / sigma^2 of its used ranges
+    int bias = -1;             // index in s.biases
+  };
+  std::vector<BiasPair> bias_pairs;
+  if (options_.estimate_range_bias) {
+    std::map<std::pair<int, int>, int> pair_of;
+    std::vector<int> range_pair(team.ranges.size());
+    for (size_t i = 0; i < team.ranges.size(); ++i) {
+      const int a = std::min(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      const int b = std::max(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      pair_of.emplace(std::make_pair(a, b), 0);
+    }
+    for (auto& [key, index] : pair_of) {
+      index = static_cast<int>(bias_pairs.size());
+      BiasPair p;
+      p.a = key.first;
+      p.b = key.second;
+      bias_pairs.push_back(p);
+    }
+    for (size_t i = 0; i < team.ranges.size(); ++i) {
+      const int a = std::min(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      const int b = std::max(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      range_pair[i] = pair_of[{a, b}];
+      BiasPair& p = bias_pairs[range_pair[i]];
+      ++p.ranges;
+      if (use[i]) {
+        ++p.used;
+        p.information += 1.0 / (team.ranges[i].sigma * team.ranges[i].sigma);
+      }
+    }
+    for (BiasPair& p : bias_pairs) {
+      if (p.ranges < options_.stream.team.min_pair_ranges || p.used == 0) {
+        continue;
+      }
+      p.bias = static_cast<int>(s.biases.size());
+      const auto last = warm_.biases.find({p.a, p.b});
+      s.biases.push_back(last != warm_.biases.end() ? last->second : 0.0);
+    }
+    s.bias_of_range.assign(team.ranges.size(), -1);
+    for (size_t i = 0; i < team.ranges.size(); ++i) {
+      s.bias_of_range[i] = bias_pairs[range_pair[i]].bias;
+    }
+  }
   const Status solved =
       internal::SolveWarm(team, reference, use, built.node_times,
                           options_.warm_iterations, options_.warm_tolerance, &s,
@@ -645,7 +700,11 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
       ++count[r];
     }
     if (built.stream_range_index[i] < first_new) continue;
-    const double res = internal::WarmRangeResidual(range, s.frames, s.poses);
+    const double res = internal::WarmRangeResidual(
+        range, s.frames, s.poses,
+        s.bias_of_range.empty() || s.bias_of_range[i] < 0
+            ? 0.0
+            : s.biases[s.bias_of_range[i]]);
     statistic += res * res;
     ++used_new;
   }
@@ -697,6 +756,41 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
   out.cost = s.cost;
   out.iterations = s.iterations;
   out.range_biases.clear();
+  // As EstimateTeam reports them (team_estimator.h, TeamRangeBias).
+  for (const BiasPair& p : bias_pairs) {
+    if (p.information == 0.0) continue;
+    TeamRangeBias b;
+    b.robot_a = p.a;
+    b.robot_b = p.b;
+    const std::string pair =
+        "range bias of ('" + robots_[p.a].id + "', '" + robots_[p.b].id + "')";
+    if (p.bias < 0) {
+      b.value = 0.0;
+      b.sigma = std::numeric_limits<double>::quiet_NaN();
+      b.observable = false;
+      b.message = pair + ": not estimated (fewer than min_pair_ranges = " +
+                  std::to_string(options_.stream.team.min_pair_ranges) +
+                  " ranges); taken as 0";
+    } else {
+      const double variance = s.bias_variances[p.bias];
+      b.value = s.biases[p.bias];
+      b.sigma = std::sqrt(std::max(0.0, variance));
+      const double inflation = variance * p.information;
+      if (!(inflation <= options_.stream.team.max_bias_variance_inflation)) {
+        b.observable = false;
+        std::ostringstream msg;
+        msg << pair << ": not separable from the geometry (its variance is "
+            << inflation << " times what it would be with the poses known, "
+            << "above max_bias_variance_inflation "
+            << options_.stream.team.max_bias_variance_inflation
+            << "): the distances hardly vary, so a bias and a change of "
+               "distance explain the ranges alike; move the robots over a "
+               "wider span of distances";
+        b.message = msg.str();
+      }
+    }
+    out.range_biases.push_back(b);
+  }
   out.has_joint_covariance = true;
   out.joint_covariance = s.frame_covariance;
   for (int r = 0; r < m; ++r) {
@@ -722,6 +816,9 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
   warm_.node_times = built.node_times;
   warm_.poses = s.poses;
   warm_.frames = s.frames;
+  for (const BiasPair& p : bias_pairs) {
+    if (p.bias >= 0) warm_.biases[{p.a, p.b}] = s.biases[p.bias];
+  }
   return true;
 }
 

@@ -52,15 +52,20 @@ struct OdometryTerm {
 };
 
 // The linear system's layout: each free node and frame gets 3 columns.
+// A bias gets a block of 3 columns too (the bias, then two padding
+// columns with unit curvature and no coupling, which keep the block
+// structure and change neither the step nor the inverse's other entries).
 struct Layout {
   std::vector<std::vector<int>> node_column;  // -1 when fixed (k = 0)
   std::vector<int> frame_column;              // -1 for the reference
+  std::vector<int> bias_column;               // after the frames
   int num_columns = 0;
   int first_frame_column = 0;
 };
 
 Layout MakeLayout(const TeamProblem& team, int reference,
-                  const std::vector<std::vector<double>>& node_times) {
+                  const std::vector<std::vector<double>>& node_times,
+                  int num_biases) {
   const int m = static_cast<int>(team.robots.size());
   Layout layout;
   layout.node_column.resize(m);
@@ -90,6 +95,11 @@ Layout MakeLayout(const TeamProblem& team, int reference,
     layout.frame_column[r] = c;
     c += 3;
   }
+  layout.bias_column.resize(num_biases);
+  for (int b = 0; b < num_biases; ++b) {
+    layout.bias_column[b] = c;
+    c += 3;
+  }
   layout.num_columns = c;
   return layout;
 }
@@ -97,17 +107,20 @@ Layout MakeLayout(const TeamProblem& team, int reference,
 struct RangeLinearization {
   double residual = 0.0;
   Eigen::RowVector3d j_frame_a, j_pose_a, j_frame_b, j_pose_b;
+  Eigen::RowVector3d j_bias;  // (1 / sigma, 0, 0): the bias block's columns
   // r times the Hessian of r over (frame a, pose a, frame b, pose b): the
   // second-order term of the cost's Hessian that Gauss-Newton leaves out.
   Eigen::Matrix<double, 12, 12> curvature;
 };
 
-// r = (|q_a - q_b| - z) / sigma, q = t_F + C(phi) (p + C(theta) antenna).
+// r = (|q_a - q_b| + b - z) / sigma, q = t_F + C(phi) (p + C(theta)
+// antenna), b the pair's bias (0 when not estimated).
 RangeLinearization LinearizeRange(const TeamRange& range,
                                   const std::vector<Pose2>& frames,
                                   const std::vector<Eigen::Matrix2d>& rotations,
                                   const std::vector<std::vector<Pose2>>& poses,
-                                  bool jacobians, bool second_order) {
+                                  double bias, bool jacobians,
+                                  bool second_order) {
   const Pose2& fa = frames[range.robot_a];
   const Pose2& fb = frames[range.robot_b];
   const Pose2& xa = poses[range.robot_a][range.node_a];
@@ -130,9 +143,10 @@ RangeLinearization LinearizeRange(const TeamRange& range,
       (fa.translation() + ca * la) - (fb.translation() + cb * lb);
   const double inv_sigma = 1.0 / range.sigma;
   RangeLinearization out;
+  out.j_bias << inv_sigma, 0.0, 0.0;
   const double rho = d.norm();
   if (rho < 1e-12) {  // zero gradient at coincident positions, as the team
-    out.residual = -range.range * inv_sigma;
+    out.residual = (bias - range.range) * inv_sigma;
     out.j_frame_a.setZero();
     out.j_pose_a.setZero();
     out.j_frame_b.setZero();
@@ -140,7 +154,7 @@ RangeLinearization LinearizeRange(const TeamRange& range,
     out.curvature.setZero();
     return out;
   }
-  out.residual = (rho - range.range) * inv_sigma;
+  out.residual = (rho + bias - range.range) * inv_sigma;
   if (!jacobians) return out;
   const Eigen::RowVector2d u = d.transpose() / rho * inv_sigma;
   out.j_frame_a << u, u * Perp(ca * la);
@@ -227,9 +241,13 @@ class WarmSystem {
   WarmSystem(const TeamProblem& team, int reference,
              const std::vector<bool>& use_range,
              const std::vector<std::vector<double>>& node_times,
-             const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information)
-      : team_(team), reference_(reference), use_range_(use_range) {
-    layout_ = MakeLayout(team, reference, node_times);
+             const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information,
+             const std::vector<int>& bias_of_range, int num_biases)
+      : team_(team),
+        reference_(reference),
+        use_range_(use_range),
+        bias_of_range_(bias_of_range) {
+    layout_ = MakeLayout(team, reference, node_times, num_biases);
     const int m = static_cast<int>(team.robots.size());
     for (int r = 0; r < m; ++r) {
       const OdometryChain& chain = team.robots[r].odometry;
@@ -262,7 +280,7 @@ class WarmSystem {
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       const double r = LinearizeRange(team_.ranges[i], s.frames, rotations,
-                                      s.poses, false, false)
+                                      s.poses, Bias(s, i), false, false)
                            .residual;
       cost += 0.5 * r * r;
     }
@@ -296,17 +314,21 @@ class WarmSystem {
       if (!use_range_[i]) continue;
       const TeamRange& range = team_.ranges[i];
       const RangeLinearization lin = LinearizeRange(
-          range, s.frames, rotations_, s.poses, true, second_order);
+          range, s.frames, rotations_, s.poses, Bias(s, i), true, second_order);
       const RangeSlots& slots = range_slots_[i];
-      const Eigen::RowVector3d* jac[4] = {&lin.j_frame_a, &lin.j_pose_a,
-                                          &lin.j_frame_b, &lin.j_pose_b};
-      for (int p = 0; p < 4; ++p) {
+      const Eigen::RowVector3d* jac[5] = {&lin.j_frame_a, &lin.j_pose_a,
+                                          &lin.j_frame_b, &lin.j_pose_b,
+                                          &lin.j_bias};
+      for (int p = 0; p < 5; ++p) {
         if (slots.cols[p] < 0) continue;
         g->segment<3>(slots.cols[p]) += jac[p]->transpose() * lin.residual;
-        for (int q = 0; q < 4; ++q) {
+        for (int q = 0; q < 5; ++q) {
           if (slots.cols[q] < 0 || slots.cols[q] > slots.cols[p]) continue;
           Eigen::Matrix3d b = jac[p]->transpose() * *jac[q];
-          if (second_order) b += lin.curvature.block<3, 3>(3 * p, 3 * q);
+          // (the bias enters linearly: no second-order term with it)
+          if (second_order && p < 4 && q < 4) {
+            b += lin.curvature.block<3, 3>(3 * p, 3 * q);
+          }
           AddBlock(slots.start[p][q], slots.cols[p] == slots.cols[q], b, v);
         }
       }
@@ -341,6 +363,11 @@ class WarmSystem {
         }
       }
     }
+    // The bias blocks' padding columns.
+    for (const Slot& slot : bias_slots_) {
+      v[slot.start[1] + 1] += 1.0;
+      v[slot.start[2] + 2] += 1.0;
+    }
     return h_;
   }
 
@@ -353,9 +380,15 @@ class WarmSystem {
     int start[3] = {0, 0, 0};
   };
   struct RangeSlots {
-    int cols[4] = {-1, -1, -1, -1};  // frame a, pose a, frame b, pose b
-    Slot start[4][4];                // [p][q] with cols[q] <= cols[p]
+    // frame a, pose a, frame b, pose b, bias
+    int cols[5] = {-1, -1, -1, -1, -1};
+    Slot start[5][5];  // [p][q] with cols[q] <= cols[p]
   };
+
+  double Bias(const WarmSolution& s, size_t i) const {
+    if (bias_of_range_.empty() || bias_of_range_[i] < 0) return 0.0;
+    return s.biases[bias_of_range_[i]];
+  }
   struct OdometrySlots {
     Slot aa, bb, ab;  // ab: the off-diagonal block
   };
@@ -392,8 +425,11 @@ class WarmSystem {
       slots.cols[1] = layout_.node_column[range.robot_a][range.node_a];
       slots.cols[2] = layout_.frame_column[range.robot_b];
       slots.cols[3] = layout_.node_column[range.robot_b][range.node_b];
-      for (int p = 0; p < 4; ++p) {
-        for (int q = 0; q < 4; ++q) {
+      if (!bias_of_range_.empty() && bias_of_range_[i] >= 0) {
+        slots.cols[4] = layout_.bias_column[bias_of_range_[i]];
+      }
+      for (int p = 0; p < 5; ++p) {
+        for (int q = 0; q < 5; ++q) {
           if (slots.cols[p] < 0 || slots.cols[q] < 0 ||
               slots.cols[q] > slots.cols[p]) {
             continue;
@@ -453,8 +489,8 @@ class WarmSystem {
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       RangeSlots& slots = range_slots_[i];
-      for (int p = 0; p < 4; ++p) {
-        for (int q = 0; q < 4; ++q) {
+      for (int p = 0; p < 5; ++p) {
+        for (int q = 0; q < 5; ++q) {
           if (slots.cols[p] < 0 || slots.cols[q] < 0 ||
               slots.cols[q] > slots.cols[p]) {
             continue;
@@ -472,12 +508,16 @@ class WarmSystem {
       slots.bb = slot(cb, cb);
       if (ca >= 0) slots.ab = slot(std::max(ca, cb), std::min(ca, cb));
     }
+    bias_slots_.clear();
+    for (int c : layout_.bias_column) bias_slots_.push_back(slot(c, c));
   }
 
   const TeamProblem& team_;
   int reference_;
   const std::vector<bool>& use_range_;
+  const std::vector<int>& bias_of_range_;
   Layout layout_;
+  std::vector<Slot> bias_slots_;  // each bias block's diagonal block
   std::vector<OdometryTerm> odometry_;
   std::vector<RangeSlots> range_slots_;
   std::vector<OdometrySlots> odometry_slots_;
@@ -575,15 +615,19 @@ void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
       add(layout.node_column[r][k], &s->poses[r][k]);
     }
   }
+  for (size_t b = 0; b < layout.bias_column.size(); ++b) {
+    s->biases[b] += scale * step(layout.bias_column[b]);
+  }
 }
 
 }  // namespace
 
 double WarmRangeResidual(const TeamRange& range,
                          const std::vector<Pose2>& frames,
-                         const std::vector<std::vector<Pose2>>& poses) {
-  return LinearizeRange(range, frames, FrameRotations(frames), poses, false,
-                        false)
+                         const std::vector<std::vector<Pose2>>& poses,
+                         double bias) {
+  return LinearizeRange(range, frames, FrameRotations(frames), poses, bias,
+                        false, false)
       .residual;
 }
 
@@ -592,7 +636,17 @@ Status SolveWarm(
     const std::vector<std::vector<double>>& node_times, int max_iterations,
     double tolerance, WarmSolution* s,
     const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information) {
-  WarmSystem system(team, reference, use_range, node_times, sqrt_information);
+  if (!s->bias_of_range.empty() &&
+      s->bias_of_range.size() != team.ranges.size()) {
+    return Status::InvalidArgument(
+        "warm path: bias_of_range has " +
+        std::to_string(s->bias_of_range.size()) + " entries for " +
+        std::to_string(team.ranges.size()) + " ranges");
+  }
+  const int num_biases =
+      s->bias_of_range.empty() ? 0 : static_cast<int>(s->biases.size());
+  WarmSystem system(team, reference, use_range, node_times, sqrt_information,
+                    s->bias_of_range, num_biases);
   if (!system.valid()) {
     return Status::SolverFailure(
         "warm path: an odometry increment covariance is not SPD");
@@ -639,6 +693,7 @@ Status SolveWarm(
     for (int halving = 0; halving < 6; ++halving, scale *= 0.5) {
       trial.frames = s->frames;
       trial.poses = s->poses;
+      trial.biases = s->biases;
       ApplyStep(layout, step, scale, &trial);
       trial_cost = system.Cost(trial, &trial_trig);
       if (trial_cost <= cost * (1.0 + 1e-12) + 1e-12) break;
@@ -647,6 +702,7 @@ Status SolveWarm(
     if (decreased) {
       s->frames = std::move(trial.frames);
       s->poses = std::move(trial.poses);
+      s->biases = std::move(trial.biases);
       cost = trial_cost;
       trig.swap(trial_trig);
     }
@@ -680,6 +736,7 @@ Status SolveWarm(
       if (trial_cost <= cost) {
         s->frames = std::move(trial.frames);
         s->poses = std::move(trial.poses);
+        s->biases = std::move(trial.biases);
         cost = trial_cost;
       }
     }
@@ -703,6 +760,11 @@ Status SolveWarm(
   }
   s->frame_covariance =
       0.5 * (s->frame_covariance + s->frame_covariance.transpose());
+  s->bias_variances.assign(layout.bias_column.size(), 0.0);
+  for (size_t b = 0; b < layout.bias_column.size(); ++b) {
+    const int c = layout.bias_column[b] - layout.first_frame_column;
+    s->bias_variances[b] = frames(c, c);
+  }
   s->has_covariance = s->frame_covariance.allFinite();
   return Status::Ok();
 }

@@ -24,6 +24,12 @@ struct WarmSolution {
   // poses[r][0] are held fixed.
   std::vector<Pose2> frames;
   std::vector<std::vector<Pose2>> poses;
+  // Range biases (TeamProblem::estimate_range_bias): in, per team range,
+  // the index of its pair's bias in `biases`, or -1 (no bias; empty: none
+  // at all); in: the start, out: the optimum (m). A range's residual is
+  // (|q_a - q_b| + b - z) / sigma (cost_functions/team_range_residual.h).
+  std::vector<int> bias_of_range;
+  std::vector<double> biases;
   double cost = 0.0;  // 1/2 sum of squared whitened residuals (all terms)
   int iterations = 0;
   bool converged = false;
@@ -31,13 +37,16 @@ struct WarmSolution {
   // zero), in the tangent of Pose2Manifold (x, y, theta).
   bool has_covariance = false;
   Eigen::MatrixXd frame_covariance;
+  // The biases' marginal variances (m^2), from the same inverse.
+  std::vector<double> bias_variances;
 };
 
 // The whitened residual (|F_a(x_a (+) antenna_a) - F_b(x_b (+) antenna_b)|
-// - z) / sigma of one range at the given state.
+// + bias - z) / sigma of one range at the given state.
 double WarmRangeResidual(const TeamRange& range,
                          const std::vector<Pose2>& frames,
-                         const std::vector<std::vector<Pose2>>& poses);
+                         const std::vector<std::vector<Pose2>>& poses,
+                         double bias = 0.0);
 
 // Newton (the exact Hessian of the cost: J^T J plus r_i times each
 // residual's Hessian; Gauss-Newton's J^T J when that is not positive

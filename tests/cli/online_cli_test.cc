@@ -106,6 +106,57 @@ TEST_F(OnlineCliTest, OneLinePerRangeAndTheFinalLineIsTheBatchAnswer) {
   }
 }
 
+// With "estimate_range_bias": every answered line has each pair's bias, and
+// the final line's equal the stream mode's on the same document.
+TEST_F(OnlineCliTest, RangeBiasOnEveryLineAndTheFinalOneIsTheBatchAnswer) {
+  std::ifstream in(std::string(RANGEPOSE_EXAMPLES_DIR) +
+                   "/stream_three_robots.json");
+  json document = json::parse(in);
+  document["estimate_range_bias"] = true;
+  const std::string input = Dir() + "/biased.json";
+  {
+    std::ofstream out(input);
+    out << document.dump();
+  }
+  const size_t num_ranges = document["ranges"].size();
+  const CliRun online = RunCli(
+      "--online --window=" + std::to_string(num_ranges) + " --input=" + input);
+  const CliRun batch = RunCli("--input=" + input);
+  EXPECT_EQ(online.exit_code, batch.exit_code);
+  const std::vector<json> lines = Lines(online.output);
+  ASSERT_EQ(lines.size(), num_ranges + 1);
+  int warm_with_bias = 0;
+  for (size_t i = 0; i < num_ranges; ++i) {
+    ASSERT_FALSE(lines[i].is_discarded()) << i;
+    if (lines[i]["path"] == "warm") {
+      ASSERT_TRUE(lines[i].contains("range_bias")) << i;
+      EXPECT_EQ(lines[i]["range_bias"].size(), 3u) << i;
+      ++warm_with_bias;
+    }
+  }
+  EXPECT_GT(warm_with_bias, 0);
+  const json want = json::parse(batch.output);
+  const json& last = lines.back();
+  ASSERT_TRUE(want.contains("range_bias"));
+  ASSERT_TRUE(last.contains("range_bias"));
+  ASSERT_EQ(last["range_bias"].size(), want["range_bias"].size());
+  for (size_t p = 0; p < want["range_bias"].size(); ++p) {
+    const json& a = last["range_bias"][p];
+    const json& b = want["range_bias"][p];
+    EXPECT_EQ(a["from"], b["from"]);
+    EXPECT_EQ(a["to"], b["to"]);
+    EXPECT_EQ(a["observable"], b["observable"]);
+    for (const char* key : {"value", "sigma"}) {
+      if (b[key].is_null()) {
+        EXPECT_TRUE(a[key].is_null()) << p << " " << key;
+        continue;
+      }
+      EXPECT_NEAR(a[key].get<double>(), b[key].get<double>(), 1e-9)
+          << p << " " << key;
+    }
+  }
+}
+
 TEST_F(OnlineCliTest, BadDocumentsExitTwoWithAMessage) {
   const std::string bad = Dir() + "/bad.json";
   {

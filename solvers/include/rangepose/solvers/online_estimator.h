@@ -105,6 +105,13 @@ struct OnlineOptions {
   // convergence), so the answer is then within a fraction of that of the
   // optimum. Default 0.05.
   double warm_tolerance = 0.05;
+  // Estimate one constant range bias per pair of robots (as
+  // StreamProblem::estimate_range_bias: WindowProblem() carries it), on
+  // both paths; OnlineResult::team.range_biases then holds each pair's
+  // value, sigma and whether it is separable from the geometry
+  // (team_estimator.h), and the frames' covariances are the marginals with
+  // the biases estimated. Default false.
+  bool estimate_range_bias = false;
 
   bool IsValid(std::string* error) const;
 };
@@ -147,9 +154,7 @@ class OnlineEstimator {
  public:
   // Fails (kInvalidArgument, naming the field) unless there are >= 2
   // robots with unique non-empty ids, finite non-negative noise parameters,
-  // finite antennas with non-empty names, and valid options. The range bias
-  // is not estimated online (StreamProblem::estimate_range_bias is false in
-  // WindowProblem()).
+  // finite antennas with non-empty names, and valid options.
   static Status Create(const std::vector<OnlineRobot>& robots,
                        const OnlineOptions& options,
                        std::unique_ptr<OnlineEstimator>* out);
@@ -215,6 +220,8 @@ class OnlineEstimator {
     std::vector<std::vector<Pose2>> poses;
     std::vector<Pose2> frames;
     std::vector<std::pair<int, int>> dropped_pairs;  // by the pair fit test
+    // With estimate_range_bias: each pair's (a < b) last bias value.
+    std::map<std::pair<int, int>, double> biases;
   };
 
   OnlineEstimator(const std::vector<OnlineRobot>& robots,
