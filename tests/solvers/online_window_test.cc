@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <memory>
 #include <random>
 #include <vector>
@@ -101,12 +102,15 @@ TEST(OnlineWindowTest, KeptProblemEqualsAFreshBuildThroughALongReplay) {
 
   OnlineOptions online_options;
   online_options.window = 60;
-  online_options.window_seconds = 4.0;  // the time limit slides it too
+  // The time limit slides it too (60 ranges span about 1.4 s with every
+  // pair ranging, 3 s while C is silent or before D joins).
+  online_options.window_seconds = 2.0;
   std::unique_ptr<OnlineEstimator> online;
   ASSERT_TRUE(
       OnlineEstimator::Create(OnlineRobots(log), online_options, &online).ok());
   std::vector<size_t> next(log.robots.size(), 0);
-  int compared = 0, kept_path = 0, robot_missing = 0, full_windows = 0;
+  int compared = 0, kept_path = 0, robot_missing = 0, full_windows = 0,
+      time_limited = 0;
   for (size_t i = 0; i < log.ranges.size(); ++i) {
     const StreamRange& range = log.ranges[i];
     // Odometry up to the first sample at or after the range.
@@ -136,14 +140,20 @@ TEST(OnlineWindowTest, KeptProblemEqualsAFreshBuildThroughALongReplay) {
       ++robot_missing;
     }
     full_windows += online->num_window_ranges() == online_options.window;
+    time_limited +=
+        i >= 200 && online->num_window_ranges() < online_options.window;
   }
+  std::printf(
+      "ranges %d: kept nodes %d, a robot without ranges %d, full window "
+      "%d, shorter by the time limit %d\n",
+      compared, kept_path, robot_missing, full_windows, time_limited);
   EXPECT_EQ(compared, static_cast<int>(log.ranges.size()));
   // The kept nodes were used (not only the rebuild for a missing robot),
   // and every situation of the replay occurred.
   EXPECT_GT(kept_path, 2000);
   EXPECT_GT(robot_missing, 100);
   EXPECT_GT(full_windows, 500);
-  EXPECT_LT(full_windows, compared);  // the time limit also slid it
+  EXPECT_GT(time_limited, 200);
 }
 
 }  // namespace
