@@ -774,19 +774,27 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
     } else {
       const double variance = s.bias_variances[p.bias];
       b.value = s.biases[p.bias];
-      b.sigma = std::sqrt(std::max(0.0, variance));
-      const double inflation = variance * p.information;
-      if (!(inflation <= options_.stream.team.max_bias_variance_inflation)) {
+      if (!(std::isfinite(variance) && variance >= 0.0)) {
+        b.sigma = std::numeric_limits<double>::quiet_NaN();
         b.observable = false;
-        std::ostringstream msg;
-        msg << pair << ": not separable from the geometry (its variance is "
-            << inflation << " times what it would be with the poses known, "
-            << "above max_bias_variance_inflation "
-            << options_.stream.team.max_bias_variance_inflation
-            << "): the distances hardly vary, so a bias and a change of "
-               "distance explain the ranges alike; move the robots over a "
-               "wider span of distances";
-        b.message = msg.str();
+        b.message = pair +
+                    ": no covariance (the joint problem is rank deficient or "
+                    "the covariance was not computed)";
+      } else {
+        b.sigma = std::sqrt(variance);
+        const double inflation = variance * p.information;
+        if (!(inflation <= options_.stream.team.max_bias_variance_inflation)) {
+          b.observable = false;
+          std::ostringstream msg;
+          msg << pair << ": not separable from the geometry (its variance is "
+              << inflation << " times what it would be with the poses known, "
+              << "above max_bias_variance_inflation "
+              << options_.stream.team.max_bias_variance_inflation
+              << "): the distances hardly vary, so a bias and a change of "
+                 "distance explain the ranges alike; move the robots over a "
+                 "wider span of distances";
+          b.message = msg.str();
+        }
       }
     }
     out.range_biases.push_back(b);

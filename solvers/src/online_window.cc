@@ -21,14 +21,6 @@ OnlineWindowProblem::OnlineWindowProblem(std::vector<OdometryNoiseModel> noise,
       nodes_(noise_.size()),
       first_id_(noise_.size(), 0) {}
 
-void OnlineWindowProblem::Clear() {
-  for (size_t r = 0; r < nodes_.size(); ++r) {
-    first_id_[r] += static_cast<long>(nodes_[r].size());
-    nodes_[r].clear();
-  }
-  ranges_.clear();
-}
-
 bool OnlineWindowProblem::EveryRobotHasANode() const {
   for (const auto& n : nodes_) {
     if (n.empty()) return false;

@@ -39,7 +39,6 @@ class OnlineWindowProblem {
             const std::deque<OnlineSample>& odometry_b);
   // The window's first range leaves.
   void Pop();
-  void Clear();
 
   int num_ranges() const { return static_cast<int>(ranges_.size()); }
   // False when some robot has no range in the window (BuildTeamProblem
