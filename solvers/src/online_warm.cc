@@ -575,6 +575,19 @@ class EnvelopeCholesky {
     return true;
   }
 
+  // Rows and columns start.. of L, dense (zero outside the envelope).
+  Eigen::MatrixXd TrailingBlock(int start) const {
+    const int n = n_ - start;
+    Eigen::MatrixXd l = Eigen::MatrixXd::Zero(n, n);
+    for (int i = start; i < n_; ++i) {
+      const double* li = Row(i);
+      for (int j = std::max(start, first_[i]); j <= i; ++j) {
+        l(i - start, j - start) = li[j];
+      }
+    }
+    return l;
+  }
+
   // b := H^-1 b.
   void SolveInPlace(double* b) const {
     for (int i = 0; i < n_; ++i) {
@@ -744,11 +757,14 @@ Status SolveWarm(
   }
   s->cost = cost;
   const int m = static_cast<int>(team.robots.size());
+  // The frames and biases are the last variables: their block of H^-1 is
+  // the inverse of their Schur complement, L22 L22^T with L22 the factor's
+  // trailing block, i.e. L22^-T L22^-1 (no solve over the whole window).
   const int nf = layout.num_columns - layout.first_frame_column;
-  Eigen::MatrixXd x = Eigen::MatrixXd::Zero(layout.num_columns, nf);
-  x.bottomRows(nf).setIdentity();
-  for (int c = 0; c < nf; ++c) llt.SolveInPlace(x.col(c).data());
-  const Eigen::MatrixXd frames = x.bottomRows(nf);
+  const Eigen::MatrixXd l22 = llt.TrailingBlock(layout.first_frame_column);
+  const Eigen::MatrixXd l22_inverse = l22.triangularView<Eigen::Lower>().solve(
+      Eigen::MatrixXd::Identity(nf, nf));
+  const Eigen::MatrixXd frames = l22_inverse.transpose() * l22_inverse;
   s->frame_covariance.setZero(3 * m, 3 * m);
   for (int a = 0; a < m; ++a) {
     for (int b = 0; b < m; ++b) {

@@ -3,9 +3,10 @@
 // (the cost (5) over all ranges plus the odometry residuals, as in
 // team_joint.cc) from a given state, with an envelope (profile) Cholesky
 // factorization in time order (every robot's nodes interleaved by time, the
-// frames last), so the fill stays within a band of width ~3M (plus the
-// frames' rows) and the frames' marginal
-// covariance is the inverse of the last block's Schur complement.
+// frames and biases last), so the fill stays within a band of width ~3M
+// (plus the frames' rows) and the frames' and biases' marginal covariance
+// is the inverse of the last block's Schur complement, L22^-T L22^-1 with
+// L22 the factor's trailing block.
 #ifndef RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
 #define RANGEPOSE_SOLVERS_SRC_ONLINE_WARM_H_
 
