@@ -7,10 +7,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <utility>
 
 #include "online_warm.h"
+#include "online_window.h"
 #include "rangepose/core/statistics.h"
 #include "rangepose/globalinit/odometry.h"
 #include "stopwatch.h"
@@ -159,7 +161,14 @@ Status OnlineEstimator::Create(const std::vector<OnlineRobot>& robots,
 
 OnlineEstimator::OnlineEstimator(const std::vector<OnlineRobot>& robots,
                                  const OnlineOptions& options)
-    : robots_(robots), options_(options), odometry_(robots.size()) {}
+    : robots_(robots), options_(options), odometry_(robots.size()) {
+  std::vector<OdometryNoiseModel> noise;
+  for (const OnlineRobot& robot : robots) noise.push_back(robot.noise);
+  window_problem_ = std::make_unique<internal::OnlineWindowProblem>(
+      noise, options.stream.increment_variance_floor);
+}
+
+OnlineEstimator::~OnlineEstimator() = default;
 
 int OnlineEstimator::RobotIndex(const std::string& id) const {
   for (size_t r = 0; r < robots_.size(); ++r) {
@@ -323,6 +332,15 @@ void OnlineEstimator::Flush(bool final_flush) {
     }
     if (wait) break;
     window_.push_back(p);
+    {
+      auto antenna = [&](int r, const std::string& name) -> Eigen::Vector2d {
+        if (name.empty()) return Eigen::Vector2d::Zero();
+        return robots_[r].antennas.at(name);
+      };
+      window_problem_->Push(t, p.a, p.b, antenna(p.a, p.range.from_antenna),
+                            antenna(p.b, p.range.to_antenna), p.range.range,
+                            p.range.sigma, odometry_[p.a], odometry_[p.b]);
+    }
     pending_.pop_front();
     ++new_ranges_;
     ++ranges_since_full_;
@@ -340,10 +358,12 @@ void OnlineEstimator::Flush(bool final_flush) {
 void OnlineEstimator::Trim() {
   while (static_cast<int>(window_.size()) > options_.window) {
     window_.pop_front();
+    window_problem_->Pop();
   }
   while (!window_.empty() && window_.back().range.t - window_.front().range.t >
                                  options_.window_seconds) {
     window_.pop_front();
+    window_problem_->Pop();
   }
   // Odometry back to the first range that may still need it, and
   // odometry_history_seconds before the newest sample; the last sample at or
@@ -376,11 +396,38 @@ StreamProblem OnlineEstimator::WindowProblem() const {
     p.robots.push_back(std::move(robot));
   }
   for (const Range& r : window_) p.ranges.push_back(r.range);
+  p.estimate_range_bias = options_.estimate_range_bias;
   return p;
 }
 
 StreamOptions OnlineEstimator::WindowStreamOptions() const {
   return options_.stream;
+}
+
+Status OnlineEstimator::WindowTeamProblem(StreamTeamProblem* out) const {
+  if (out == nullptr) return Status::InvalidArgument("out must not be null");
+  std::vector<std::vector<Eigen::Matrix3d>> sqrt_information;
+  bool sqrt_information_ok = false;
+  return BuildWindowTeamProblem(out, &sqrt_information, &sqrt_information_ok);
+}
+
+Status OnlineEstimator::BuildWindowTeamProblem(
+    StreamTeamProblem* out,
+    std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information,
+    bool* sqrt_information_ok) const {
+  *sqrt_information_ok = false;
+  sqrt_information->clear();
+  if (window_.empty() || !window_problem_->EveryRobotHasANode()) {
+    // No range, or a robot without one (BuildTeamProblem gives it a node at
+    // its first odometry sample): from the stream.
+    return BuildTeamProblem(WindowProblem(), WindowStreamOptions(), out);
+  }
+  std::vector<std::string> ids;
+  ids.reserve(robots_.size());
+  for (const OnlineRobot& robot : robots_) ids.push_back(robot.id);
+  window_problem_->Build(ids, options_.estimate_range_bias, out,
+                         sqrt_information, sqrt_information_ok);
+  return Status::Ok();
 }
 
 OnlineResult OnlineEstimator::Update() {
@@ -490,6 +537,10 @@ OnlineResult OnlineEstimator::FullSolve(const std::string& reason,
     for (const TeamPairResult& p : result.team.pairs) {
       if (p.dropped) warm_.dropped_pairs.emplace_back(p.robot_a, p.robot_b);
     }
+    for (const TeamRangeBias& b : result.team.range_biases) {
+      warm_.biases[{std::min(b.robot_a, b.robot_b),
+                    std::max(b.robot_a, b.robot_b)}] = b.value;
+    }
   }
   ranges_since_full_ = 0;
   last_ = result;
@@ -500,10 +551,14 @@ OnlineResult OnlineEstimator::FullSolve(const std::string& reason,
 bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
                                 std::string* why_not) {
   internal::Stopwatch watch;
-  const StreamProblem problem = WindowProblem();
+  // The window's problem from the nodes kept between updates (the same as
+  // BuildTeamProblem(WindowProblem()), online_window.h); rebuilt from the
+  // stream when a robot has no range in the window.
   StreamTeamProblem built;
+  std::vector<std::vector<Eigen::Matrix3d>> sqrt_information;
+  bool sqrt_information_ok = false;
   const Status built_status =
-      BuildTeamProblem(problem, WindowStreamOptions(), &built);
+      BuildWindowTeamProblem(&built, &sqrt_information, &sqrt_information_ok);
   if (!built_status.ok()) {
     *why_not = "the window's problem: " + built_status.message();
     return false;
@@ -569,9 +624,59 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
       if (p.first == a && p.second == b) use[i] = false;
     }
   }
-  const Status solved = internal::SolveWarm(
-      team, reference, use, built.node_times, options_.warm_iterations,
-      options_.warm_tolerance, &s);
+  // The biases (as EstimateTeam: one per pair, in (a, b) order, for pairs
+  // with at least min_pair_ranges ranges in the window; here only those with
+  // a range in the problem), started from the last answer's.
+  struct BiasPair {
+    int a, b;
+    int ranges = 0, used = 0;
+    double information = 0.0;  // sum of 1 / sigma^2 of its used ranges
+    int bias = -1;             // index in s.biases
+  };
+  std::vector<BiasPair> bias_pairs;
+  if (options_.estimate_range_bias) {
+    std::map<std::pair<int, int>, int> pair_of;
+    std::vector<int> range_pair(team.ranges.size());
+    for (size_t i = 0; i < team.ranges.size(); ++i) {
+      const int a = std::min(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      const int b = std::max(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      pair_of.emplace(std::make_pair(a, b), 0);
+    }
+    for (auto& [key, index] : pair_of) {
+      index = static_cast<int>(bias_pairs.size());
+      BiasPair p;
+      p.a = key.first;
+      p.b = key.second;
+      bias_pairs.push_back(p);
+    }
+    for (size_t i = 0; i < team.ranges.size(); ++i) {
+      const int a = std::min(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      const int b = std::max(team.ranges[i].robot_a, team.ranges[i].robot_b);
+      range_pair[i] = pair_of[{a, b}];
+      BiasPair& p = bias_pairs[range_pair[i]];
+      ++p.ranges;
+      if (use[i]) {
+        ++p.used;
+        p.information += 1.0 / (team.ranges[i].sigma * team.ranges[i].sigma);
+      }
+    }
+    for (BiasPair& p : bias_pairs) {
+      if (p.ranges < options_.stream.team.min_pair_ranges || p.used == 0) {
+        continue;
+      }
+      p.bias = static_cast<int>(s.biases.size());
+      const auto last = warm_.biases.find({p.a, p.b});
+      s.biases.push_back(last != warm_.biases.end() ? last->second : 0.0);
+    }
+    s.bias_of_range.assign(team.ranges.size(), -1);
+    for (size_t i = 0; i < team.ranges.size(); ++i) {
+      s.bias_of_range[i] = bias_pairs[range_pair[i]].bias;
+    }
+  }
+  const Status solved =
+      internal::SolveWarm(team, reference, use, built.node_times,
+                          options_.warm_iterations, options_.warm_tolerance, &s,
+                          sqrt_information_ok ? &sqrt_information : nullptr);
   if (!solved.ok()) {
     *why_not = "status change: " + solved.message();
     return false;
@@ -595,7 +700,11 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
       ++count[r];
     }
     if (built.stream_range_index[i] < first_new) continue;
-    const double res = internal::WarmRangeResidual(range, s.frames, s.poses);
+    const double res = internal::WarmRangeResidual(
+        range, s.frames, s.poses,
+        s.bias_of_range.empty() || s.bias_of_range[i] < 0
+            ? 0.0
+            : s.biases[s.bias_of_range[i]]);
     statistic += res * res;
     ++used_new;
   }
@@ -647,6 +756,49 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
   out.cost = s.cost;
   out.iterations = s.iterations;
   out.range_biases.clear();
+  // As EstimateTeam reports them (team_estimator.h, TeamRangeBias).
+  for (const BiasPair& p : bias_pairs) {
+    if (p.information == 0.0) continue;
+    TeamRangeBias b;
+    b.robot_a = p.a;
+    b.robot_b = p.b;
+    const std::string pair =
+        "range bias of ('" + robots_[p.a].id + "', '" + robots_[p.b].id + "')";
+    if (p.bias < 0) {
+      b.value = 0.0;
+      b.sigma = std::numeric_limits<double>::quiet_NaN();
+      b.observable = false;
+      b.message = pair + ": not estimated (fewer than min_pair_ranges = " +
+                  std::to_string(options_.stream.team.min_pair_ranges) +
+                  " ranges); taken as 0";
+    } else {
+      const double variance = s.bias_variances[p.bias];
+      b.value = s.biases[p.bias];
+      if (!(std::isfinite(variance) && variance >= 0.0)) {
+        b.sigma = std::numeric_limits<double>::quiet_NaN();
+        b.observable = false;
+        b.message = pair +
+                    ": no covariance (the joint problem is rank deficient or "
+                    "the covariance was not computed)";
+      } else {
+        b.sigma = std::sqrt(variance);
+        const double inflation = variance * p.information;
+        if (!(inflation <= options_.stream.team.max_bias_variance_inflation)) {
+          b.observable = false;
+          std::ostringstream msg;
+          msg << pair << ": not separable from the geometry (its variance is "
+              << inflation << " times what it would be with the poses known, "
+              << "above max_bias_variance_inflation "
+              << options_.stream.team.max_bias_variance_inflation
+              << "): the distances hardly vary, so a bias and a change of "
+                 "distance explain the ranges alike; move the robots over a "
+                 "wider span of distances";
+          b.message = msg.str();
+        }
+      }
+    }
+    out.range_biases.push_back(b);
+  }
   out.has_joint_covariance = true;
   out.joint_covariance = s.frame_covariance;
   for (int r = 0; r < m; ++r) {
@@ -672,6 +824,9 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
   warm_.node_times = built.node_times;
   warm_.poses = s.poses;
   warm_.frames = s.frames;
+  for (const BiasPair& p : bias_pairs) {
+    if (p.bias >= 0) warm_.biases[{p.a, p.b}] = s.biases[p.bias];
+  }
   return true;
 }
 

@@ -52,15 +52,20 @@ struct OdometryTerm {
 };
 
 // The linear system's layout: each free node and frame gets 3 columns.
+// A bias gets a block of 3 columns too (the bias, then two padding
+// columns with unit curvature and no coupling, which keep the block
+// structure and change neither the step nor the inverse's other entries).
 struct Layout {
   std::vector<std::vector<int>> node_column;  // -1 when fixed (k = 0)
   std::vector<int> frame_column;              // -1 for the reference
+  std::vector<int> bias_column;               // after the frames
   int num_columns = 0;
   int first_frame_column = 0;
 };
 
 Layout MakeLayout(const TeamProblem& team, int reference,
-                  const std::vector<std::vector<double>>& node_times) {
+                  const std::vector<std::vector<double>>& node_times,
+                  int num_biases) {
   const int m = static_cast<int>(team.robots.size());
   Layout layout;
   layout.node_column.resize(m);
@@ -90,6 +95,11 @@ Layout MakeLayout(const TeamProblem& team, int reference,
     layout.frame_column[r] = c;
     c += 3;
   }
+  layout.bias_column.resize(num_biases);
+  for (int b = 0; b < num_biases; ++b) {
+    layout.bias_column[b] = c;
+    c += 3;
+  }
   layout.num_columns = c;
   return layout;
 }
@@ -97,17 +107,20 @@ Layout MakeLayout(const TeamProblem& team, int reference,
 struct RangeLinearization {
   double residual = 0.0;
   Eigen::RowVector3d j_frame_a, j_pose_a, j_frame_b, j_pose_b;
+  Eigen::RowVector3d j_bias;  // (1 / sigma, 0, 0): the bias block's columns
   // r times the Hessian of r over (frame a, pose a, frame b, pose b): the
   // second-order term of the cost's Hessian that Gauss-Newton leaves out.
   Eigen::Matrix<double, 12, 12> curvature;
 };
 
-// r = (|q_a - q_b| - z) / sigma, q = t_F + C(phi) (p + C(theta) antenna).
+// r = (|q_a - q_b| + b - z) / sigma, q = t_F + C(phi) (p + C(theta)
+// antenna), b the pair's bias (0 when not estimated).
 RangeLinearization LinearizeRange(const TeamRange& range,
                                   const std::vector<Pose2>& frames,
                                   const std::vector<Eigen::Matrix2d>& rotations,
                                   const std::vector<std::vector<Pose2>>& poses,
-                                  bool jacobians, bool second_order) {
+                                  double bias, bool jacobians,
+                                  bool second_order) {
   const Pose2& fa = frames[range.robot_a];
   const Pose2& fb = frames[range.robot_b];
   const Pose2& xa = poses[range.robot_a][range.node_a];
@@ -130,9 +143,10 @@ RangeLinearization LinearizeRange(const TeamRange& range,
       (fa.translation() + ca * la) - (fb.translation() + cb * lb);
   const double inv_sigma = 1.0 / range.sigma;
   RangeLinearization out;
+  out.j_bias << inv_sigma, 0.0, 0.0;
   const double rho = d.norm();
   if (rho < 1e-12) {  // zero gradient at coincident positions, as the team
-    out.residual = -range.range * inv_sigma;
+    out.residual = (bias - range.range) * inv_sigma;
     out.j_frame_a.setZero();
     out.j_pose_a.setZero();
     out.j_frame_b.setZero();
@@ -140,7 +154,7 @@ RangeLinearization LinearizeRange(const TeamRange& range,
     out.curvature.setZero();
     return out;
   }
-  out.residual = (rho - range.range) * inv_sigma;
+  out.residual = (rho + bias - range.range) * inv_sigma;
   if (!jacobians) return out;
   const Eigen::RowVector2d u = d.transpose() / rho * inv_sigma;
   out.j_frame_a << u, u * Perp(ca * la);
@@ -185,12 +199,13 @@ RangeLinearization LinearizeRange(const TeamRange& range,
   return out;
 }
 
-// e = [C(th_a)^T (p_b - p_a) - m_t; wrap(th_b - th_a - m_th)], r = S e.
+// e = [C(th_a)^T (p_b - p_a) - m_t; wrap(th_b - th_a - m_th)], r = S e;
+// trig = (cos th_a, sin th_a).
 void LinearizeOdometry(const OdometryTerm& term, const Pose2& a, const Pose2& b,
-                       Eigen::Vector3d* r, Eigen::Matrix3d* ja,
-                       Eigen::Matrix3d* jb,
+                       const Eigen::Vector2d& trig, Eigen::Vector3d* r,
+                       Eigen::Matrix3d* ja, Eigen::Matrix3d* jb,
                        Eigen::Matrix<double, 6, 6>* curvature = nullptr) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
+  const double c = trig(0), s = trig(1);
   const double dx = b.x - a.x, dy = b.y - a.y;
   Eigen::Vector3d e(c * dx + s * dy - term.increment.x,
                     -s * dx + c * dy - term.increment.y,
@@ -225,9 +240,14 @@ class WarmSystem {
  public:
   WarmSystem(const TeamProblem& team, int reference,
              const std::vector<bool>& use_range,
-             const std::vector<std::vector<double>>& node_times)
-      : team_(team), reference_(reference), use_range_(use_range) {
-    layout_ = MakeLayout(team, reference, node_times);
+             const std::vector<std::vector<double>>& node_times,
+             const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information,
+             const std::vector<int>& bias_of_range, int num_biases)
+      : team_(team),
+        reference_(reference),
+        use_range_(use_range),
+        bias_of_range_(bias_of_range) {
+    layout_ = MakeLayout(team, reference, node_times, num_biases);
     const int m = static_cast<int>(team.robots.size());
     for (int r = 0; r < m; ++r) {
       const OdometryChain& chain = team.robots[r].odometry;
@@ -236,9 +256,11 @@ class WarmSystem {
         term.robot = r;
         term.k = static_cast<int>(k);
         term.increment = Between(chain.poses[k - 1], chain.poses[k]);
-        if (!OdometrySqrtInformation(chain.increment_covariances[k - 1],
-                                     &term.sqrt_information)
-                 .ok()) {
+        if (sqrt_information != nullptr) {
+          term.sqrt_information = (*sqrt_information)[r][k];
+        } else if (!OdometrySqrtInformation(chain.increment_covariances[k - 1],
+                                            &term.sqrt_information)
+                        .ok()) {
           valid_ = false;
         }
         odometry_.push_back(term);
@@ -250,20 +272,26 @@ class WarmSystem {
   bool valid() const { return valid_; }
   const Layout& layout() const { return layout_; }
 
-  double Cost(const WarmSolution& s) const {
+  // Also writes, per odometry term, (cos, sin) of its first pose's heading
+  // at s, which Linearize at the same state then reuses.
+  double Cost(const WarmSolution& s, std::vector<Eigen::Vector2d>* trig) const {
     const std::vector<Eigen::Matrix2d> rotations = FrameRotations(s.frames);
     double cost = 0.0;
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       const double r = LinearizeRange(team_.ranges[i], s.frames, rotations,
-                                      s.poses, false, false)
+                                      s.poses, Bias(s, i), false, false)
                            .residual;
       cost += 0.5 * r * r;
     }
-    for (const OdometryTerm& t : odometry_) {
+    trig->resize(odometry_.size());
+    for (size_t i = 0; i < odometry_.size(); ++i) {
+      const OdometryTerm& t = odometry_[i];
+      const Pose2& a = s.poses[t.robot][t.k - 1];
+      (*trig)[i] = Eigen::Vector2d(std::cos(a.theta), std::sin(a.theta));
       Eigen::Vector3d r;
-      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
-                        nullptr, nullptr);
+      LinearizeOdometry(t, a, s.poses[t.robot][t.k], (*trig)[i], &r, nullptr,
+                        nullptr);
       cost += 0.5 * r.squaredNorm();
     }
     return cost;
@@ -274,9 +302,10 @@ class WarmSystem {
   // terms). H's sparsity pattern is fixed (built in the constructor, the
   // same with and without the second-order terms): only its values are
   // written, at precomputed positions.
-  const Eigen::SparseMatrix<double>& Linearize(const WarmSolution& s,
-                                               bool second_order,
-                                               Eigen::VectorXd* g) {
+  // trig: as Cost wrote it at s.
+  const Eigen::SparseMatrix<double>& Linearize(
+      const WarmSolution& s, const std::vector<Eigen::Vector2d>& trig,
+      bool second_order, Eigen::VectorXd* g) {
     double* v = h_.valuePtr();
     std::fill(v, v + h_.nonZeros(), 0.0);
     ComputeRotations(s.frames, &rotations_);
@@ -285,17 +314,21 @@ class WarmSystem {
       if (!use_range_[i]) continue;
       const TeamRange& range = team_.ranges[i];
       const RangeLinearization lin = LinearizeRange(
-          range, s.frames, rotations_, s.poses, true, second_order);
+          range, s.frames, rotations_, s.poses, Bias(s, i), true, second_order);
       const RangeSlots& slots = range_slots_[i];
-      const Eigen::RowVector3d* jac[4] = {&lin.j_frame_a, &lin.j_pose_a,
-                                          &lin.j_frame_b, &lin.j_pose_b};
-      for (int p = 0; p < 4; ++p) {
+      const Eigen::RowVector3d* jac[5] = {&lin.j_frame_a, &lin.j_pose_a,
+                                          &lin.j_frame_b, &lin.j_pose_b,
+                                          &lin.j_bias};
+      for (int p = 0; p < 5; ++p) {
         if (slots.cols[p] < 0) continue;
         g->segment<3>(slots.cols[p]) += jac[p]->transpose() * lin.residual;
-        for (int q = 0; q < 4; ++q) {
+        for (int q = 0; q < 5; ++q) {
           if (slots.cols[q] < 0 || slots.cols[q] > slots.cols[p]) continue;
           Eigen::Matrix3d b = jac[p]->transpose() * *jac[q];
-          if (second_order) b += lin.curvature.block<3, 3>(3 * p, 3 * q);
+          // (the bias enters linearly: no second-order term with it)
+          if (second_order && p < 4 && q < 4) {
+            b += lin.curvature.block<3, 3>(3 * p, 3 * q);
+          }
           AddBlock(slots.start[p][q], slots.cols[p] == slots.cols[q], b, v);
         }
       }
@@ -306,8 +339,9 @@ class WarmSystem {
       Eigen::Vector3d r;
       Eigen::Matrix3d ja, jb;
       Eigen::Matrix<double, 6, 6> curvature;
-      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k], &r,
-                        &ja, &jb, second_order ? &curvature : nullptr);
+      LinearizeOdometry(t, s.poses[t.robot][t.k - 1], s.poses[t.robot][t.k],
+                        trig[i], &r, &ja, &jb,
+                        second_order ? &curvature : nullptr);
       if (!second_order) curvature.setZero();
       const int ca = layout_.node_column[t.robot][t.k - 1];
       const int cb = layout_.node_column[t.robot][t.k];
@@ -329,6 +363,11 @@ class WarmSystem {
         }
       }
     }
+    // The bias blocks' padding columns.
+    for (const Slot& slot : bias_slots_) {
+      v[slot.start[1] + 1] += 1.0;
+      v[slot.start[2] + 2] += 1.0;
+    }
     return h_;
   }
 
@@ -341,9 +380,15 @@ class WarmSystem {
     int start[3] = {0, 0, 0};
   };
   struct RangeSlots {
-    int cols[4] = {-1, -1, -1, -1};  // frame a, pose a, frame b, pose b
-    Slot start[4][4];                // [p][q] with cols[q] <= cols[p]
+    // frame a, pose a, frame b, pose b, bias
+    int cols[5] = {-1, -1, -1, -1, -1};
+    Slot start[5][5];  // [p][q] with cols[q] <= cols[p]
   };
+
+  double Bias(const WarmSolution& s, size_t i) const {
+    if (bias_of_range_.empty() || bias_of_range_[i] < 0) return 0.0;
+    return s.biases[bias_of_range_[i]];
+  }
   struct OdometrySlots {
     Slot aa, bb, ab;  // ab: the off-diagonal block
   };
@@ -380,8 +425,11 @@ class WarmSystem {
       slots.cols[1] = layout_.node_column[range.robot_a][range.node_a];
       slots.cols[2] = layout_.frame_column[range.robot_b];
       slots.cols[3] = layout_.node_column[range.robot_b][range.node_b];
-      for (int p = 0; p < 4; ++p) {
-        for (int q = 0; q < 4; ++q) {
+      if (!bias_of_range_.empty() && bias_of_range_[i] >= 0) {
+        slots.cols[4] = layout_.bias_column[bias_of_range_[i]];
+      }
+      for (int p = 0; p < 5; ++p) {
+        for (int q = 0; q < 5; ++q) {
           if (slots.cols[p] < 0 || slots.cols[q] < 0 ||
               slots.cols[q] > slots.cols[p]) {
             continue;
@@ -441,8 +489,8 @@ class WarmSystem {
     for (size_t i = 0; i < team_.ranges.size(); ++i) {
       if (!use_range_[i]) continue;
       RangeSlots& slots = range_slots_[i];
-      for (int p = 0; p < 4; ++p) {
-        for (int q = 0; q < 4; ++q) {
+      for (int p = 0; p < 5; ++p) {
+        for (int q = 0; q < 5; ++q) {
           if (slots.cols[p] < 0 || slots.cols[q] < 0 ||
               slots.cols[q] > slots.cols[p]) {
             continue;
@@ -460,12 +508,16 @@ class WarmSystem {
       slots.bb = slot(cb, cb);
       if (ca >= 0) slots.ab = slot(std::max(ca, cb), std::min(ca, cb));
     }
+    bias_slots_.clear();
+    for (int c : layout_.bias_column) bias_slots_.push_back(slot(c, c));
   }
 
   const TeamProblem& team_;
   int reference_;
   const std::vector<bool>& use_range_;
+  const std::vector<int>& bias_of_range_;
   Layout layout_;
+  std::vector<Slot> bias_slots_;  // each bias block's diagonal block
   std::vector<OdometryTerm> odometry_;
   std::vector<RangeSlots> range_slots_;
   std::vector<OdometrySlots> odometry_slots_;
@@ -523,6 +575,19 @@ class EnvelopeCholesky {
     return true;
   }
 
+  // Rows and columns start.. of L, dense (zero outside the envelope).
+  Eigen::MatrixXd TrailingBlock(int start) const {
+    const int n = n_ - start;
+    Eigen::MatrixXd l = Eigen::MatrixXd::Zero(n, n);
+    for (int i = start; i < n_; ++i) {
+      const double* li = Row(i);
+      for (int j = std::max(start, first_[i]); j <= i; ++j) {
+        l(i - start, j - start) = li[j];
+      }
+    }
+    return l;
+  }
+
   // b := H^-1 b.
   void SolveInPlace(double* b) const {
     for (int i = 0; i < n_; ++i) {
@@ -563,23 +628,38 @@ void ApplyStep(const Layout& layout, const Eigen::VectorXd& step, double scale,
       add(layout.node_column[r][k], &s->poses[r][k]);
     }
   }
+  for (size_t b = 0; b < layout.bias_column.size(); ++b) {
+    s->biases[b] += scale * step(layout.bias_column[b]);
+  }
 }
 
 }  // namespace
 
 double WarmRangeResidual(const TeamRange& range,
                          const std::vector<Pose2>& frames,
-                         const std::vector<std::vector<Pose2>>& poses) {
-  return LinearizeRange(range, frames, FrameRotations(frames), poses, false,
-                        false)
+                         const std::vector<std::vector<Pose2>>& poses,
+                         double bias) {
+  return LinearizeRange(range, frames, FrameRotations(frames), poses, bias,
+                        false, false)
       .residual;
 }
 
-Status SolveWarm(const TeamProblem& team, int reference,
-                 const std::vector<bool>& use_range,
-                 const std::vector<std::vector<double>>& node_times,
-                 int max_iterations, double tolerance, WarmSolution* s) {
-  WarmSystem system(team, reference, use_range, node_times);
+Status SolveWarm(
+    const TeamProblem& team, int reference, const std::vector<bool>& use_range,
+    const std::vector<std::vector<double>>& node_times, int max_iterations,
+    double tolerance, WarmSolution* s,
+    const std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information) {
+  if (!s->bias_of_range.empty() &&
+      s->bias_of_range.size() != team.ranges.size()) {
+    return Status::InvalidArgument(
+        "warm path: bias_of_range has " +
+        std::to_string(s->bias_of_range.size()) + " entries for " +
+        std::to_string(team.ranges.size()) + " ranges");
+  }
+  const int num_biases =
+      s->bias_of_range.empty() ? 0 : static_cast<int>(s->biases.size());
+  WarmSystem system(team, reference, use_range, node_times, sqrt_information,
+                    s->bias_of_range, num_biases);
   if (!system.valid()) {
     return Status::SolverFailure(
         "warm path: an odometry increment covariance is not SPD");
@@ -590,19 +670,22 @@ Status SolveWarm(const TeamProblem& team, int reference,
   s->iterations = 0;
   s->converged = false;
   s->has_covariance = false;
-  double cost = system.Cost(*s);
+  // (cos, sin) of the odometry terms' headings at *s and at the trial.
+  std::vector<Eigen::Vector2d> trig, trial_trig;
+  double cost = system.Cost(*s, &trig);
   bool analyzed = false;
   for (int it = 0; it < max_iterations; ++it) {
     // Newton on the range terms (quadratic convergence near the minimum);
     // Gauss-Newton when that Hessian is not positive definite.
-    const Eigen::SparseMatrix<double>* h = &system.Linearize(*s, true, &g);
+    const Eigen::SparseMatrix<double>* h =
+        &system.Linearize(*s, trig, true, &g);
     if (!analyzed) {
       llt.Analyze(*h);
       analyzed = true;
     }
     bool factorized = llt.Factorize(*h);
     if (!factorized) {
-      h = &system.Linearize(*s, false, &g);
+      h = &system.Linearize(*s, trig, false, &g);
       factorized = llt.Factorize(*h);
     }
     if (!factorized) {
@@ -623,15 +706,18 @@ Status SolveWarm(const TeamProblem& team, int reference,
     for (int halving = 0; halving < 6; ++halving, scale *= 0.5) {
       trial.frames = s->frames;
       trial.poses = s->poses;
+      trial.biases = s->biases;
       ApplyStep(layout, step, scale, &trial);
-      trial_cost = system.Cost(trial);
+      trial_cost = system.Cost(trial, &trial_trig);
       if (trial_cost <= cost * (1.0 + 1e-12) + 1e-12) break;
     }
     const bool decreased = trial_cost <= cost * (1.0 + 1e-12) + 1e-12;
     if (decreased) {
       s->frames = std::move(trial.frames);
       s->poses = std::move(trial.poses);
+      s->biases = std::move(trial.biases);
       cost = trial_cost;
+      trig.swap(trial_trig);
     }
     // The step's length in standard deviations: sqrt(step^T H step), with
     // H step = -g. Once below kNewtonSwitch the remaining error is about its
@@ -646,7 +732,7 @@ Status SolveWarm(const TeamProblem& team, int reference,
   // ceres::Covariance), here at the last iterate, and a last Gauss-Newton
   // step from it (converged when that step is below `tolerance`; the
   // covariance at the point it leaves differs to second order).
-  const Eigen::SparseMatrix<double>& h = system.Linearize(*s, false, &g);
+  const Eigen::SparseMatrix<double>& h = system.Linearize(*s, trig, false, &g);
   if (!analyzed) llt.Analyze(h);
   if (!llt.Factorize(h)) {
     return Status::SolverFailure(
@@ -659,10 +745,11 @@ Status SolveWarm(const TeamProblem& team, int reference,
     if (step.allFinite() && sigmas < 1.0) {
       WarmSolution trial = *s;
       ApplyStep(layout, step, 1.0, &trial);
-      const double trial_cost = system.Cost(trial);
+      const double trial_cost = system.Cost(trial, &trial_trig);
       if (trial_cost <= cost) {
         s->frames = std::move(trial.frames);
         s->poses = std::move(trial.poses);
+        s->biases = std::move(trial.biases);
         cost = trial_cost;
       }
     }
@@ -670,11 +757,14 @@ Status SolveWarm(const TeamProblem& team, int reference,
   }
   s->cost = cost;
   const int m = static_cast<int>(team.robots.size());
+  // The frames and biases are the last variables: their block of H^-1 is
+  // the inverse of their Schur complement, L22 L22^T with L22 the factor's
+  // trailing block, i.e. L22^-T L22^-1 (no solve over the whole window).
   const int nf = layout.num_columns - layout.first_frame_column;
-  Eigen::MatrixXd x = Eigen::MatrixXd::Zero(layout.num_columns, nf);
-  x.bottomRows(nf).setIdentity();
-  for (int c = 0; c < nf; ++c) llt.SolveInPlace(x.col(c).data());
-  const Eigen::MatrixXd frames = x.bottomRows(nf);
+  const Eigen::MatrixXd l22 = llt.TrailingBlock(layout.first_frame_column);
+  const Eigen::MatrixXd l22_inverse = l22.triangularView<Eigen::Lower>().solve(
+      Eigen::MatrixXd::Identity(nf, nf));
+  const Eigen::MatrixXd frames = l22_inverse.transpose() * l22_inverse;
   s->frame_covariance.setZero(3 * m, 3 * m);
   for (int a = 0; a < m; ++a) {
     for (int b = 0; b < m; ++b) {
@@ -686,6 +776,11 @@ Status SolveWarm(const TeamProblem& team, int reference,
   }
   s->frame_covariance =
       0.5 * (s->frame_covariance + s->frame_covariance.transpose());
+  s->bias_variances.assign(layout.bias_column.size(), 0.0);
+  for (size_t b = 0; b < layout.bias_column.size(); ++b) {
+    const int c = layout.bias_column[b] - layout.first_frame_column;
+    s->bias_variances[b] = frames(c, c);
+  }
   s->has_covariance = s->frame_covariance.allFinite();
   return Status::Ok();
 }

@@ -51,6 +51,14 @@
 #include "rangepose/solvers/team_estimator.h"
 
 namespace rangepose {
+namespace internal {
+class OnlineWindowProblem;  // online_window.h
+// One kept odometry sample: the pose in the robot's odometry frame at t.
+struct OnlineSample {
+  double t;
+  Pose2 pose;
+};
+}  // namespace internal
 
 // A robot's static configuration: StreamRobot without the odometry samples.
 struct OnlineRobot {
@@ -97,6 +105,13 @@ struct OnlineOptions {
   // convergence), so the answer is then within a fraction of that of the
   // optimum. Default 0.05.
   double warm_tolerance = 0.05;
+  // Estimate one constant range bias per pair of robots (as
+  // StreamProblem::estimate_range_bias: WindowProblem() carries it), on
+  // both paths; OnlineResult::team.range_biases then holds each pair's
+  // value, sigma and whether it is separable from the geometry
+  // (team_estimator.h), and the frames' covariances are the marginals with
+  // the biases estimated. Default false.
+  bool estimate_range_bias = false;
 
   bool IsValid(std::string* error) const;
 };
@@ -139,12 +154,11 @@ class OnlineEstimator {
  public:
   // Fails (kInvalidArgument, naming the field) unless there are >= 2
   // robots with unique non-empty ids, finite non-negative noise parameters,
-  // finite antennas with non-empty names, and valid options. The range bias
-  // is not estimated online (StreamProblem::estimate_range_bias is false in
-  // WindowProblem()).
+  // finite antennas with non-empty names, and valid options.
   static Status Create(const std::vector<OnlineRobot>& robots,
                        const OnlineOptions& options,
                        std::unique_ptr<OnlineEstimator>* out);
+  ~OnlineEstimator();
 
   // One odometry sample of robot `id` (its pose in its own odometry frame at
   // time t). Bad input (unknown robot, non-finite values, t not after the
@@ -174,6 +188,13 @@ class OnlineEstimator {
   // window's ranges.
   StreamProblem WindowProblem() const;
   StreamOptions WindowStreamOptions() const;
+  // The window's team problem, the same (to the bit) as
+  // BuildTeamProblem(WindowProblem(), WindowStreamOptions()), from the
+  // nodes kept between updates: each node's interpolated pose and increment
+  // covariance are computed once, when its first range enters the window
+  // (O(window) per call instead of the propagation over every odometry
+  // sample of the window).
+  Status WindowTeamProblem(StreamTeamProblem* out) const;
 
   // Memory: ranges in the window, held ranges, kept odometry samples of
   // robot r, and every range dropped so far (sequence number, reason; the
@@ -185,10 +206,7 @@ class OnlineEstimator {
   const OnlineOptions& options() const { return options_; }
 
  private:
-  struct Sample {
-    double t;
-    Pose2 pose;
-  };
+  using Sample = internal::OnlineSample;
   struct Range {
     int index;  // sequence number
     int a, b;   // robot indices
@@ -202,6 +220,8 @@ class OnlineEstimator {
     std::vector<std::vector<Pose2>> poses;
     std::vector<Pose2> frames;
     std::vector<std::pair<int, int>> dropped_pairs;  // by the pair fit test
+    // With estimate_range_bias: each pair's (a < b) last bias value.
+    std::map<std::pair<int, int>, double> biases;
   };
 
   OnlineEstimator(const std::vector<OnlineRobot>& robots,
@@ -214,6 +234,12 @@ class OnlineEstimator {
   void Trim();
   OnlineResult FullSolve(const std::string& reason, int new_ranges);
   bool WarmSolve(int new_ranges, OnlineResult* result, std::string* why_not);
+  // WindowTeamProblem, and per robot and node k >= 1 the square-root
+  // information of its increment (ok false when not computed).
+  Status BuildWindowTeamProblem(
+      StreamTeamProblem* out,
+      std::vector<std::vector<Eigen::Matrix3d>>* sqrt_information,
+      bool* sqrt_information_ok) const;
 
   std::vector<OnlineRobot> robots_;
   OnlineOptions options_;
@@ -229,6 +255,9 @@ class OnlineEstimator {
   OnlineResult last_;
   bool have_last_ = false;
   WarmState warm_;
+  // The window's nodes (interpolated poses, increment covariances) kept
+  // between updates; the warm path builds its problem from them.
+  std::unique_ptr<internal::OnlineWindowProblem> window_problem_;
 };
 
 }  // namespace rangepose
