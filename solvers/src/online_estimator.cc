@@ -16,6 +16,7 @@
 #include "rangepose/core/statistics.h"
 #include "rangepose/globalinit/odometry.h"
 #include "stopwatch.h"
+#include "team_internal.h"
 
 namespace rangepose {
 namespace {
@@ -756,46 +757,53 @@ bool OnlineEstimator::WarmSolve(int new_ranges, OnlineResult* result,
   out.cost = s.cost;
   out.iterations = s.iterations;
   out.range_biases.clear();
-  // As EstimateTeam reports them (team_estimator.h, TeamRangeBias).
+  // As EstimateTeam reports them (team_estimator.h, TeamRangeBias), with its
+  // separability test (internal::BiasMotionInflation) at the warm optimum.
+  std::vector<double> motion;
+  if (!s.biases.empty()) {
+    internal::TeamState state;
+    state.frames.resize(m);
+    state.poses.resize(m);
+    for (int r = 0; r < m; ++r) {
+      state.frames[r] = {s.frames[r].x, s.frames[r].y, s.frames[r].theta};
+      for (const Pose2& q : s.poses[r]) {
+        state.poses[r].push_back({q.x, q.y, q.theta});
+      }
+    }
+    state.biases = s.biases;
+    internal::TeamJointSetup setup;
+    setup.reference = reference;
+    setup.active_robots.assign(m, true);  // each has a range in the window
+    setup.active_ranges = use;
+    setup.bias_of_range = s.bias_of_range;
+    motion = internal::BiasMotionInflation(team, setup, state);
+  }
   for (const BiasPair& p : bias_pairs) {
     if (p.information == 0.0) continue;
     TeamRangeBias b;
     b.robot_a = p.a;
     b.robot_b = p.b;
+    b.known_geometry_sigma = 1.0 / std::sqrt(p.information);
     const std::string pair =
         "range bias of ('" + robots_[p.a].id + "', '" + robots_[p.b].id + "')";
     if (p.bias < 0) {
       b.value = 0.0;
       b.sigma = std::numeric_limits<double>::quiet_NaN();
+      b.variance_inflation = std::numeric_limits<double>::quiet_NaN();
       b.observable = false;
       b.message = pair + ": not estimated (fewer than min_pair_ranges = " +
                   std::to_string(options_.stream.team.min_pair_ranges) +
                   " ranges); taken as 0";
     } else {
       const double variance = s.bias_variances[p.bias];
+      const bool has_variance = std::isfinite(variance) && variance >= 0.0;
       b.value = s.biases[p.bias];
-      if (!(std::isfinite(variance) && variance >= 0.0)) {
-        b.sigma = std::numeric_limits<double>::quiet_NaN();
-        b.observable = false;
-        b.message = pair +
-                    ": no covariance (the joint problem is rank deficient or "
-                    "the covariance was not computed)";
-      } else {
-        b.sigma = std::sqrt(variance);
-        const double inflation = variance * p.information;
-        if (!(inflation <= options_.stream.team.max_bias_variance_inflation)) {
-          b.observable = false;
-          std::ostringstream msg;
-          msg << pair << ": not separable from the geometry (its variance is "
-              << inflation << " times what it would be with the poses known, "
-              << "above max_bias_variance_inflation "
-              << options_.stream.team.max_bias_variance_inflation
-              << "): the distances hardly vary, so a bias and a change of "
-                 "distance explain the ranges alike; move the robots over a "
-                 "wider span of distances";
-          b.message = msg.str();
-        }
-      }
+      b.sigma = has_variance ? std::sqrt(variance)
+                             : std::numeric_limits<double>::quiet_NaN();
+      b.variance_inflation = variance * p.information;
+      b.motion_inflation = motion[p.bias];
+      internal::JudgeBiasSeparability(
+          pair, options_.stream.team.max_bias_variance_inflation, &b);
     }
     out.range_biases.push_back(b);
   }

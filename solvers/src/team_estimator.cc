@@ -153,89 +153,6 @@ Status InitialFrames(const TeamProblem& problem, const TeamOptions& options,
   return s;
 }
 
-// The separability of every bias block from the geometry of the motion
-// (docs/team.md, "Range bias"): its variance inflation factor
-//   VIF = |c|^2 / |c - P c|^2 = 1 / (1 - rho^2)
-// in the whitened range Jacobian at the optimum, c the bias's column
-// (dr_i/dbeta = 1 / sigma_i on its pair's ranges), P the projection on the
-// columns of every free frame and of the other biases, rho the multiple
-// correlation of c with them. The node poses are held at the optimum (the
-// motion as the odometry gives it), so VIF is the bias variance with the
-// frames estimated over the variance with them known: a property of the
-// motion and the antennas, not of the number of ranges or of the odometry
-// noise (which widen the reported marginal sigma instead). Infinite when c
-// is in the span of the other columns (a bias and a change of the frames
-// explain the ranges exactly alike). Indexed as TeamState::biases; NaN for
-// biases without a block.
-std::vector<double> BiasMotionInflation(const TeamProblem& problem,
-                                        const TeamJointSetup& setup,
-                                        const TeamState& state) {
-  const int m = static_cast<int>(problem.robots.size());
-  std::vector<int> frame_column(m, -1);
-  int columns = 0;
-  for (int r = 0; r < m; ++r) {
-    if (setup.active_robots[r] && r != setup.reference) {
-      frame_column[r] = columns;
-      columns += 3;
-    }
-  }
-  std::vector<int> bias_column(state.biases.size(), -1);
-  std::vector<int> rows;
-  for (size_t i = 0; i < problem.ranges.size(); ++i) {
-    if (!setup.active_ranges[i]) continue;
-    rows.push_back(static_cast<int>(i));
-    const int b = setup.bias_of_range.empty() ? -1 : setup.bias_of_range[i];
-    if (b >= 0 && bias_column[b] < 0) bias_column[b] = columns++;
-  }
-  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(rows.size(), columns);
-  for (size_t row = 0; row < rows.size(); ++row) {
-    const TeamRange& r = problem.ranges[rows[row]];
-    const int b =
-        setup.bias_of_range.empty() ? -1 : setup.bias_of_range[rows[row]];
-    ceres::CostFunction* raw = nullptr;
-    // Checked by the input checks: finite ranges, sigmas and antennas.
-    CHECK(TeamRangeResidual::Create(r.range, r.sigma, r.antenna_a, r.antenna_b,
-                                    b >= 0, &raw)
-              .ok());
-    const std::unique_ptr<ceres::CostFunction> cost(raw);
-    double bias = b >= 0 ? state.biases[b] : 0.0;
-    const double* parameters[5] = {
-        state.frames[r.robot_a].data(), state.poses[r.robot_a][r.node_a].data(),
-        state.frames[r.robot_b].data(), state.poses[r.robot_b][r.node_b].data(),
-        &bias};
-    double d_frame_a[3], d_pose_a[3], d_frame_b[3], d_pose_b[3], d_bias[1];
-    double* jacobians[5] = {d_frame_a, d_pose_a, d_frame_b, d_pose_b, d_bias};
-    double residual = 0.0;
-    CHECK(cost->Evaluate(parameters, &residual, jacobians));
-    for (int side = 0; side < 2; ++side) {
-      const int robot = side == 0 ? r.robot_a : r.robot_b;
-      if (frame_column[robot] < 0) continue;
-      const double* d = side == 0 ? d_frame_a : d_frame_b;
-      for (int k = 0; k < 3; ++k) jacobian(row, frame_column[robot] + k) = d[k];
-    }
-    if (b >= 0) jacobian(row, bias_column[b]) = d_bias[0];
-  }
-  std::vector<double> inflation(state.biases.size(), NAN);
-  for (size_t b = 0; b < bias_column.size(); ++b) {
-    const int col = bias_column[b];
-    if (col < 0) continue;
-    const Eigen::VectorXd c = jacobian.col(col);
-    Eigen::MatrixXd others(jacobian.rows(), columns - 1);
-    others << jacobian.leftCols(col), jacobian.rightCols(columns - 1 - col);
-    double residual = c.squaredNorm();
-    if (others.cols() > 0) {
-      // Rank-revealing: frames the ranges do not determine (e.g. the heading
-      // of a robot with one antenna that never moves) add nothing to P.
-      const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> qr(others);
-      residual = (c - others * qr.solve(c)).squaredNorm();
-    }
-    inflation[b] = residual <= 1e-12 * c.squaredNorm()
-                       ? static_cast<double>(INFINITY)
-                       : c.squaredNorm() / residual;
-  }
-  return inflation;
-}
-
 // TeamResult::range_biases: every pair with ranges in the joint problem.
 // Separable from the geometry when BiasMotionInflation is at most
 // max_bias_variance_inflation; the sigma is the marginal of the joint
@@ -245,7 +162,8 @@ void ReportBiases(const TeamProblem& problem, const TeamOptions& options,
                   const std::vector<internal::TeamPairRanges>& groups,
                   const TeamJointSetup& setup, const TeamState& state,
                   const std::vector<double>* variances, TeamResult* result) {
-  const std::vector<double> motion = BiasMotionInflation(problem, setup, state);
+  const std::vector<double> motion =
+      internal::BiasMotionInflation(problem, setup, state);
   for (size_t p = 0; p < groups.size(); ++p) {
     double information = 0.0;  // sum of 1 / sigma^2 of its active ranges
     for (int i : groups[p].ranges) {
@@ -276,36 +194,8 @@ void ReportBiases(const TeamProblem& problem, const TeamOptions& options,
       continue;
     }
     b.motion_inflation = motion[p];
-    std::ostringstream msg;
-    msg.precision(3);
-    if (!(b.motion_inflation <= options.max_bias_variance_inflation)) {
-      b.observable = false;
-      msg << pair << ": not separable from the geometry in this motion (";
-      if (std::isinf(b.motion_inflation)) {
-        msg << "a bias and a shift of the frames explain the ranges exactly "
-               "alike";
-      } else {
-        msg << "with the odometry exact its variance would still be "
-            << b.motion_inflation
-            << " times its variance with the frames known, above "
-               "max_bias_variance_inflation "
-            << options.max_bias_variance_inflation;
-      }
-      if (has_variance) {
-        msg << "; sigma " << b.sigma << " m";
-      } else {
-        msg << "; no sigma: the joint problem is rank deficient";
-      }
-      msg << "): the ranges change as the distance along one line of sight "
-             "does, so a bias and a shift of the frames explain them alike; "
-             "move the robots over a wider span of distances and directions";
-      b.message = msg.str();
-    } else if (!has_variance) {
-      b.observable = false;
-      b.message = pair +
-                  ": no covariance (the joint problem is rank deficient or "
-                  "the covariance was not computed)";
-    }
+    internal::JudgeBiasSeparability(pair, options.max_bias_variance_inflation,
+                                    &b);
     result->range_biases.push_back(b);
   }
 }
@@ -904,4 +794,111 @@ TeamResult EstimateTeam(const TeamProblem& problem,
   return result;
 }
 
+namespace internal {
+
+std::vector<double> BiasMotionInflation(const TeamProblem& problem,
+                                        const TeamJointSetup& setup,
+                                        const TeamState& state) {
+  const int m = static_cast<int>(problem.robots.size());
+  std::vector<int> frame_column(m, -1);
+  int columns = 0;
+  for (int r = 0; r < m; ++r) {
+    if (setup.active_robots[r] && r != setup.reference) {
+      frame_column[r] = columns;
+      columns += 3;
+    }
+  }
+  std::vector<int> bias_column(state.biases.size(), -1);
+  std::vector<int> rows;
+  for (size_t i = 0; i < problem.ranges.size(); ++i) {
+    if (!setup.active_ranges[i]) continue;
+    rows.push_back(static_cast<int>(i));
+    const int b = setup.bias_of_range.empty() ? -1 : setup.bias_of_range[i];
+    if (b >= 0 && bias_column[b] < 0) bias_column[b] = columns++;
+  }
+  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(rows.size(), columns);
+  for (size_t row = 0; row < rows.size(); ++row) {
+    const TeamRange& r = problem.ranges[rows[row]];
+    const int b =
+        setup.bias_of_range.empty() ? -1 : setup.bias_of_range[rows[row]];
+    ceres::CostFunction* raw = nullptr;
+    // Checked by the input checks: finite ranges, sigmas and antennas.
+    CHECK(TeamRangeResidual::Create(r.range, r.sigma, r.antenna_a, r.antenna_b,
+                                    b >= 0, &raw)
+              .ok());
+    const std::unique_ptr<ceres::CostFunction> cost(raw);
+    double bias = b >= 0 ? state.biases[b] : 0.0;
+    const double* parameters[5] = {
+        state.frames[r.robot_a].data(), state.poses[r.robot_a][r.node_a].data(),
+        state.frames[r.robot_b].data(), state.poses[r.robot_b][r.node_b].data(),
+        &bias};
+    double d_frame_a[3], d_pose_a[3], d_frame_b[3], d_pose_b[3], d_bias[1];
+    double* jacobians[5] = {d_frame_a, d_pose_a, d_frame_b, d_pose_b, d_bias};
+    double residual = 0.0;
+    CHECK(cost->Evaluate(parameters, &residual, jacobians));
+    for (int side = 0; side < 2; ++side) {
+      const int robot = side == 0 ? r.robot_a : r.robot_b;
+      if (frame_column[robot] < 0) continue;
+      const double* d = side == 0 ? d_frame_a : d_frame_b;
+      for (int k = 0; k < 3; ++k) jacobian(row, frame_column[robot] + k) = d[k];
+    }
+    if (b >= 0) jacobian(row, bias_column[b]) = d_bias[0];
+  }
+  std::vector<double> inflation(state.biases.size(), NAN);
+  for (size_t b = 0; b < bias_column.size(); ++b) {
+    const int col = bias_column[b];
+    if (col < 0) continue;
+    const Eigen::VectorXd c = jacobian.col(col);
+    Eigen::MatrixXd others(jacobian.rows(), columns - 1);
+    others << jacobian.leftCols(col), jacobian.rightCols(columns - 1 - col);
+    double residual = c.squaredNorm();
+    if (others.cols() > 0) {
+      // Rank-revealing: frames the ranges do not determine (e.g. the heading
+      // of a robot with one antenna that never moves) add nothing to P.
+      const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> qr(others);
+      residual = (c - others * qr.solve(c)).squaredNorm();
+    }
+    inflation[b] = residual <= 1e-12 * c.squaredNorm()
+                       ? static_cast<double>(INFINITY)
+                       : c.squaredNorm() / residual;
+  }
+  return inflation;
+}
+
+void JudgeBiasSeparability(const std::string& pair, double max_inflation,
+                           TeamRangeBias* bias) {
+  const bool has_variance = std::isfinite(bias->sigma);
+  std::ostringstream msg;
+  msg.precision(3);
+  if (!(bias->motion_inflation <= max_inflation)) {
+    bias->observable = false;
+    msg << pair << ": not separable from the geometry in this motion (";
+    if (std::isinf(bias->motion_inflation)) {
+      msg << "a bias and a shift of the frames explain the ranges exactly "
+             "alike";
+    } else {
+      msg << "with the odometry exact its variance would still be "
+          << bias->motion_inflation
+          << " times its variance with the frames known, above "
+             "max_bias_variance_inflation "
+          << max_inflation;
+    }
+    if (has_variance) {
+      msg << "; sigma " << bias->sigma << " m";
+    } else {
+      msg << "; no sigma: the joint problem is rank deficient";
+    }
+    msg << "): the ranges change as the distance along one line of sight "
+           "does, so a bias and a shift of the frames explain them alike; "
+           "move the robots over a wider span of distances and directions";
+    bias->message = msg.str();
+  } else if (!has_variance) {
+    bias->observable = false;
+    bias->message = pair +
+                    ": no covariance (the joint problem is rank deficient or "
+                    "the covariance was not computed)";
+  }
+}
+
+}  // namespace internal
 }  // namespace rangepose

@@ -3,6 +3,7 @@
 #define RANGEPOSE_SOLVERS_SRC_TEAM_INTERNAL_H_
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include "rangepose/solvers/team_estimator.h"
@@ -126,6 +127,32 @@ EstimationProblem MultilaterationProblem(const TeamProblem& problem,
                                          const TeamState& state, int robot,
                                          const std::vector<bool>& known,
                                          const std::vector<bool>& usable);
+
+// The separability of every bias block from the geometry of the motion
+// (docs/team.md, "Range bias"): its variance inflation factor
+//   VIF = |c|^2 / |c - P c|^2 = 1 / (1 - rho^2)
+// in the whitened range Jacobian at the optimum, c the bias's column
+// (dr_i/dbeta = 1 / sigma_i on its pair's ranges), P the projection on the
+// columns of every free frame and of the other biases, rho the multiple
+// correlation of c with them. The node poses are held at the optimum (the
+// motion as the odometry gives it), so VIF is the bias variance with the
+// frames estimated over the variance with them known: a property of the
+// motion and the antennas, not of the number of ranges or of the odometry
+// noise (which widen the reported marginal sigma instead). Infinite when c
+// is in the span of the other columns (a bias and a change of the frames
+// explain the ranges exactly alike). Indexed as TeamState::biases; NaN for
+// biases without a block.
+std::vector<double> BiasMotionInflation(const TeamProblem& problem,
+                                        const TeamJointSetup& setup,
+                                        const TeamState& state);
+
+// The separability verdict of one estimated bias (motion_inflation and sigma
+// set; sigma NaN without a covariance): not observable, with a message that
+// names `pair`, when motion_inflation exceeds max_inflation
+// (TeamOptions::max_bias_variance_inflation) or there is no sigma. Shared by
+// EstimateTeam and the online warm path.
+void JudgeBiasSeparability(const std::string& pair, double max_inflation,
+                           TeamRangeBias* bias);
 
 }  // namespace internal
 }  // namespace rangepose
