@@ -25,13 +25,24 @@ option(RANGEPOSE_BUILD_BENCHMARKS "Build rangepose_bench" ${_rangepose_top})
 # (RANGEPOSE_KERNEL_DISPATCH, globalinit/CMakeLists.txt): no option needs the
 # build machine's CPU, and one binary runs on any x86-64 (and ARM) CPU.
 option(RANGEPOSE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+# Only rangepose::core and rangepose::globalinit (Eigen, no Ceres) and their
+# tests: for a target with no Ceres, e.g. the aarch64 cross build
+# (scripts/run_arm_cross.sh, cmake/toolchains/, docs/portability.md).
+# Turns the examples, CLI, benchmarks and Python package off.
+option(RANGEPOSE_GLOBALINIT_ONLY
+       "Build only core and globalinit (no Ceres) and their tests" OFF)
+if(RANGEPOSE_GLOBALINIT_ONLY)
+  set(RANGEPOSE_BUILD_EXAMPLES OFF)
+  set(RANGEPOSE_BUILD_BENCHMARKS OFF)
+  set(RANGEPOSE_BUILD_PYTHON OFF)
+endif()
 # The Python package (python/): on by default in a top-level build when
 # pybind11 and a Python 3 with its headers are found (Debian: python3-dev
 # python3-pybind11 python3-numpy), except with RANGEPOSE_SANITIZE (an
 # instrumented module cannot load into an uninstrumented python3). Debian's
 # /usr/bin/python3 is preferred to another python3 on PATH.
 set(_rangepose_python_default OFF)
-if(_rangepose_top AND NOT RANGEPOSE_SANITIZE)
+if(_rangepose_top AND NOT RANGEPOSE_SANITIZE AND NOT RANGEPOSE_GLOBALINIT_ONLY)
   if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python3_EXECUTABLE /usr/bin/python3)
   endif()
@@ -65,25 +76,32 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 include(GNUInstallDirs)
 
-find_package(Ceres 2.0 REQUIRED)
 add_subdirectory(core)
 add_subdirectory(globalinit)
-add_subdirectory(cost_functions)
-add_subdirectory(solvers)
+set(_rangepose_libraries rangepose_core rangepose_globalinit)
+set(_rangepose_header_dirs core/include/rangepose globalinit/include/rangepose)
+set(RANGEPOSE_CONFIG_NEEDS_CERES OFF)
+if(NOT RANGEPOSE_GLOBALINIT_ONLY)
+  find_package(Ceres 2.0 REQUIRED)
+  add_subdirectory(cost_functions)
+  add_subdirectory(solvers)
+  list(APPEND _rangepose_libraries rangepose_cost_functions rangepose_solvers)
+  list(APPEND _rangepose_header_dirs cost_functions/include/rangepose
+       solvers/include/rangepose)
+  set(RANGEPOSE_CONFIG_NEEDS_CERES ON)
+endif()
 
-# rangepose::rangepose: the whole library.
+# rangepose::rangepose: the whole library (core and globalinit alone with
+# RANGEPOSE_GLOBALINIT_ONLY).
 add_library(rangepose INTERFACE)
 add_library(rangepose::rangepose ALIAS rangepose)
-target_link_libraries(rangepose INTERFACE rangepose_core rangepose_globalinit
-  rangepose_cost_functions rangepose_solvers)
-set(_rangepose_installed_targets rangepose rangepose_core rangepose_globalinit
-  rangepose_cost_functions rangepose_solvers)
-set(_rangepose_header_dirs core/include/rangepose globalinit/include/rangepose
-  cost_functions/include/rangepose solvers/include/rangepose)
+target_link_libraries(rangepose INTERFACE ${_rangepose_libraries})
+set(_rangepose_installed_targets rangepose ${_rangepose_libraries})
 
 add_subdirectory(tools)
 
-if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS)
+if((RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS) AND
+   NOT RANGEPOSE_GLOBALINIT_ONLY)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(gflags REQUIRED)
   add_subdirectory(cli)
@@ -98,6 +116,10 @@ if(RANGEPOSE_BUILD_FUZZERS)
       "but the C++ compiler is ${CMAKE_CXX_COMPILER_ID} "
       "(${CMAKE_CXX_COMPILER}); configure a fresh build directory with "
       "-DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(RANGEPOSE_GLOBALINIT_ONLY)
+    message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs the whole library "
+      "(the fuzzers call the solvers); turn RANGEPOSE_GLOBALINIT_ONLY off")
   endif()
   if(NOT RANGEPOSE_SANITIZE)
     message(FATAL_ERROR "RANGEPOSE_BUILD_FUZZERS=ON needs "
@@ -118,7 +140,8 @@ if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS OR
    RANGEPOSE_BUILD_BENCHMARKS)
   add_subdirectory(testing)
 endif()
-if(RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS)
+if((RANGEPOSE_BUILD_EXAMPLES OR RANGEPOSE_BUILD_TESTS) AND
+   NOT RANGEPOSE_GLOBALINIT_ONLY)
   add_subdirectory(examples/common)
 endif()
 if(RANGEPOSE_BUILD_EXAMPLES)

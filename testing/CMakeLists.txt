@@ -12,6 +12,17 @@
 #   rangepose/testing/team_simulation.h    its M-robot version (rangepose::sim)
 #   rangepose/testing/stream_simulation.h  M robots' raw logs: 50 Hz odometry,
 #                                          10 Hz ranges, antennas, range bias
+# With RANGEPOSE_GLOBALINIT_ONLY only the header-only instances (instances.h,
+# outlier_instances.h; the simulators need the solvers).
+if(RANGEPOSE_GLOBALINIT_ONLY)
+  add_library(rangepose_testing INTERFACE)
+  add_library(rangepose::testing ALIAS rangepose_testing)
+  target_include_directories(rangepose_testing INTERFACE
+    ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(rangepose_testing INTERFACE rangepose::core)
+  target_compile_features(rangepose_testing INTERFACE cxx_std_17)
+  return()
+endif()
 add_library(rangepose_testing STATIC src/stream_simulation.cc src/team_simulation.cc
   src/two_robot_simulation.cc)
 add_library(rangepose::testing ALIAS rangepose_testing)

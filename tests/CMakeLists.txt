@@ -24,6 +24,13 @@ foreach(t ${_globalinit_tests})
   rangepose_add_gtest(${t} rangepose::globalinit)
 endforeach()
 
+# The template generator's test needs no Ceres either.
+add_subdirectory(tools)
+# With RANGEPOSE_GLOBALINIT_ONLY (no Ceres): core and globalinit only.
+if(RANGEPOSE_GLOBALINIT_ONLY)
+  return()
+endif()
+
 file(GLOB _cost_function_tests CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/cost_functions/*_test.cc)
 foreach(t ${_cost_function_tests})
@@ -41,7 +48,6 @@ target_include_directories(chain_refinement_test
 
 add_subdirectory(cli)
 add_subdirectory(readme)
-add_subdirectory(tools)
 add_subdirectory(examples)
 # The pipeline's stages are internal to the solvers library.
 target_include_directories(pipeline_stages_test
