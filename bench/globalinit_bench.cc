@@ -70,16 +70,18 @@ BENCHMARK(BM_SdWlsSolve)
     ->Unit(benchmark::kMicrosecond);
 
 // Far field: positions uniform over +-M (M = 10 m) in each robot's frame,
-// the robots D = 300 M apart, sigma = 0.05 m.
-std::vector<std::vector<RangeMeasurement>> FarFieldInstances(int n, int count) {
+// the robots D = ratio M apart (default 300), sigma = 0.05 m.
+std::vector<std::vector<RangeMeasurement>> FarFieldInstances(
+    int n, int count, double ratio = 300.0) {
   std::vector<std::vector<RangeMeasurement>> out;
   std::mt19937_64 rng(77);
   std::uniform_real_distribution<double> box(-10.0, 10.0), angle(-M_PI, M_PI);
   std::normal_distribution<double> noise(0.0, 0.05);
   for (int k = 0; k < count; ++k) {
     const double bearing = angle(rng), theta = angle(rng);
-    const Pose2 truth{3000.0 * std::cos(bearing), 3000.0 * std::sin(bearing),
-                      theta};
+    const double distance = 10.0 * ratio;
+    const Pose2 truth{distance * std::cos(bearing),
+                      distance * std::sin(bearing), theta};
     std::vector<RangeMeasurement> ms(n);
     for (RangeMeasurement& m : ms) {
       const double ux = box(rng), uy = box(rng), vx = box(rng), vy = box(rng);
@@ -113,6 +115,38 @@ void BM_SdWlsSolveFarField(benchmark::State& state) {
       benchmark::Counter(repaired, benchmark::Counter::kAvgIterations);
 }
 BENCHMARK(BM_SdWlsSolveFarField)->Arg(5)->Unit(benchmark::kMicrosecond);
+
+// Many ranges in the far field (D/M = 100, the geometry of
+// tests/globalinit/sdwls_large_n_test.cc): N = 10^3 .. 10^5 independent
+// ranges; the O(N) part (validation, data matrix, polish, self-check) against
+// the fixed cost of the eigenproblem.
+void BM_SdWlsSolveLargeN(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<std::vector<RangeMeasurement>> instances =
+      FarFieldInstances(n, InstanceCount(n), 100.0);
+  size_t k = 0;
+  double repaired = 0.0;
+  for (auto _ : state) {
+    SdWlsResult result = SolveSdWls(instances[k]);
+    benchmark::DoNotOptimize(result);
+    if (!result.status.ok()) {
+      state.SkipWithError(result.status.ToString().c_str());
+      break;
+    }
+    repaired += result.repaired;
+    k = (k + 1) % instances.size();
+  }
+  state.counters["repaired"] =
+      benchmark::Counter(repaired, benchmark::Counter::kAvgIterations);
+  state.counters["sec_per_range"] = benchmark::Counter(
+      static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate |
+                                  benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_SdWlsSolveLargeN)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_SdWlsSolveFullCovariance(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));

@@ -30,7 +30,16 @@ target_sources(rangepose_globalinit PRIVATE
 option(RANGEPOSE_KERNEL_DISPATCH
        "Compile the SD-WLS elimination for AVX2 and baseline, picked at run time"
        ON)
+# On other processors (aarch64: cmake/toolchains/, docs/portability.md) and
+# compilers the option has no effect: sdwls_kernel.cc compiles the baseline
+# alone (its preprocessor guard).
 if(RANGEPOSE_KERNEL_DISPATCH)
   target_compile_definitions(rangepose_sdwls_kernel
                              PRIVATE RANGEPOSE_KERNEL_DISPATCH)
+  if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" OR
+     NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    message(STATUS "rangepose: SD-WLS kernel dispatch needs GCC on x86-64; "
+      "${CMAKE_CXX_COMPILER_ID} on ${CMAKE_SYSTEM_PROCESSOR} builds the "
+      "baseline elimination only")
+  endif()
 endif()

@@ -24,13 +24,20 @@ set(CMAKE_FIND_ROOT_PATH /usr/${RANGEPOSE_CROSS_TRIPLE} /)
 if(DEFINED ENV{RANGEPOSE_ARM64_SYSROOT} AND NOT RANGEPOSE_ARM64_SYSROOT)
   set(RANGEPOSE_ARM64_SYSROOT $ENV{RANGEPOSE_ARM64_SYSROOT})
 endif()
+set(_rangepose_target_library_path "")
 if(RANGEPOSE_ARM64_SYSROOT)
   list(PREPEND CMAKE_FIND_ROOT_PATH ${RANGEPOSE_ARM64_SYSROOT})
-  # Link-time search for the unpacked libraries' own dependencies.
-  string(APPEND CMAKE_EXE_LINKER_FLAGS_INIT
-    " -Wl,-rpath-link,${RANGEPOSE_ARM64_SYSROOT}/usr/lib/${RANGEPOSE_CROSS_TRIPLE}")
-  string(APPEND CMAKE_SHARED_LINKER_FLAGS_INIT
-    " -Wl,-rpath-link,${RANGEPOSE_ARM64_SYSROOT}/usr/lib/${RANGEPOSE_CROSS_TRIPLE}")
+  # The unpacked libraries' own dependencies, at link and at run time (the
+  # BLAS and LAPACK that Debian's alternatives would link in atlas/).
+  set(_lib ${RANGEPOSE_ARM64_SYSROOT}/usr/lib/${RANGEPOSE_CROSS_TRIPLE})
+  set(_dirs ${_lib} ${_lib}/atlas
+      ${RANGEPOSE_ARM64_SYSROOT}/lib/${RANGEPOSE_CROSS_TRIPLE})
+  string(REPLACE ";" ":" _rangepose_target_library_path "${_dirs}")
+  foreach(_dir ${_dirs})
+    foreach(_kind EXE SHARED MODULE)
+      string(APPEND CMAKE_${_kind}_LINKER_FLAGS_INIT " -Wl,-rpath-link,${_dir}")
+    endforeach()
+  endforeach()
 endif()
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
@@ -43,4 +50,8 @@ find_program(RANGEPOSE_QEMU_AARCH64 qemu-aarch64)
 if(RANGEPOSE_QEMU_AARCH64)
   set(CMAKE_CROSSCOMPILING_EMULATOR
       ${RANGEPOSE_QEMU_AARCH64} -L /usr/${RANGEPOSE_CROSS_TRIPLE})
+  if(_rangepose_target_library_path)
+    list(APPEND CMAKE_CROSSCOMPILING_EMULATOR
+         -E LD_LIBRARY_PATH=${_rangepose_target_library_path})
+  endif()
 endif()

@@ -52,7 +52,10 @@ TemplateBuffer& ThreadTemplate() {
 // L^-1 P C_B), skipping zero multipliers (the template is 22% non-zero);
 // then back substitution with the trailing kNumReducible block of U.
 // Returns false on a zero pivot or a non-finite result.
+// The clones need x86-64 and GCC's ifunc (glibc on Linux); elsewhere (ARM,
+// clang, musl, macOS, Windows) the baseline alone is compiled.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    defined(__linux__) && defined(__GLIBC__) &&                        \
     defined(RANGEPOSE_KERNEL_DISPATCH)
 __attribute__((target_clones("arch=haswell", "default")))
 #endif

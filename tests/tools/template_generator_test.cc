@@ -8,6 +8,11 @@
 #include <sstream>
 #include <string>
 
+// A command prefix that runs the generator (an emulator in a cross build).
+#ifndef RANGEPOSE_GENERATOR_RUNNER
+#define RANGEPOSE_GENERATOR_RUNNER ""
+#endif
+
 namespace {
 
 std::string ReadFile(const std::string& path) {
@@ -18,8 +23,8 @@ std::string ReadFile(const std::string& path) {
 }
 
 TEST(TemplateGeneratorTest, CommittedTemplateIsUpToDate) {
-  const std::string command =
-      std::string("\"") + RANGEPOSE_GENERATOR_PATH + "\" 2>/dev/null";
+  const std::string command = std::string(RANGEPOSE_GENERATOR_RUNNER) + "\"" +
+                              RANGEPOSE_GENERATOR_PATH + "\" 2>/dev/null";
   FILE* pipe = popen(command.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string generated;
