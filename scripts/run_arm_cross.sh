@@ -118,11 +118,15 @@ if [ ! -f "$SYSROOT/usr/lib/$TRIPLE/cmake/Ceres/CeresConfig.cmake" ]; then
   log "unpacking the arm64 Ceres and its dependencies into $SYSROOT"
   debs="$SYSROOT-debs"
   mkdir -p "$debs" "$SYSROOT"
+  # The packages apt would add for Ceres, less the C and C++ runtime that
+  # the cross compiler brings (/usr/aarch64-linux-gnu; its headers must not
+  # be shadowed), and zlib for the CLI.
   pkgs=$(apt-get install -s libceres-dev:arm64 libgflags-dev:arm64 \
-    libgoogle-glog-dev:arm64 zlib1g-dev:arm64 2>/dev/null |
+    libgoogle-glog-dev:arm64 2>/dev/null |
     awk '/^Inst/ && $2 ~ /:arm64$/ {print $2}' |
     grep -vE '^(libc6|libgcc-s1|libstdc\+\+6|gcc-12-base):')
   [ -n "$pkgs" ] || skip "apt-get found no libceres-dev:arm64"
+  pkgs="$pkgs zlib1g:arm64 zlib1g-dev:arm64"
   # shellcheck disable=SC2086
   (cd "$debs" && apt-get download $pkgs >"$debs/download.log" 2>&1) ||
     skip "apt-get download of the arm64 packages failed ($debs/download.log)"
@@ -131,6 +135,10 @@ if [ ! -f "$SYSROOT/usr/lib/$TRIPLE/cmake/Ceres/CeresConfig.cmake" ]; then
   for l in libblas.so libblas.so.3 liblapack.so liblapack.so.3; do
     ln -sf "atlas/$l" "$SYSROOT/usr/lib/$TRIPLE/$l"
   done
+  # Debian's CeresTargets.cmake names BLAS, LAPACK and ATLAS by absolute
+  # /usr/lib/TRIPLE paths: point them into the folder.
+  sed -i "s#/usr/lib/$TRIPLE/#$SYSROOT/usr/lib/$TRIPLE/#g" \
+    "$SYSROOT/usr/lib/$TRIPLE/cmake/Ceres/CeresTargets.cmake"
 fi
 log "configuring $FULL_BUILD"
 # shellcheck disable=SC2086
