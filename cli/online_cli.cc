@@ -40,17 +40,6 @@ bool IsOnlineFlag(const std::string& arg) {
          arg == "--online=1";
 }
 
-Status ReadText(const std::string& path, std::string* text) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return Status::InvalidArgument("cannot read input file \"" + path + "\"");
-  }
-  std::ostringstream s;
-  s << in.rdbuf();
-  *text = s.str();
-  return Status::Ok();
-}
-
 }  // namespace
 
 bool IsOnlineMode(int argc, char** argv) {
@@ -128,13 +117,14 @@ int RunOnlineCli(int argc, char** argv) {
   }
   if (!s.ok()) return FailReport(s, flags.output);
   std::string text;
-  s = ReadText(flags.input, &text);
+  s = ReadInputText(flags.input, &text);
   if (!s.ok()) return FailReport(s, flags.output);
+  const std::string name = InputName(flags.input);
   StreamProblem problem;
   StreamDocumentOptions document;
-  s = ParseStreamJson(text, &problem, &document);
+  s = ParseStreamJson(text, &problem, &document, InputDirectory(flags.input));
   if (!s.ok()) {
-    return FailReport(Status::InvalidArgument(flags.input + ": " + s.message()),
+    return FailReport(Status::InvalidArgument(name + ": " + s.message()),
                       flags.output);
   }
   OnlineOptions options;
@@ -155,7 +145,7 @@ int RunOnlineCli(int argc, char** argv) {
   std::unique_ptr<OnlineEstimator> online;
   s = OnlineEstimator::Create(OnlineRobots(problem), options, &online);
   if (!s.ok()) {
-    return FailReport(Status::InvalidArgument(flags.input + ": " + s.message()),
+    return FailReport(Status::InvalidArgument(name + ": " + s.message()),
                       flags.output);
   }
   // Lines are written as they come (a SLAM backend may read them live).
@@ -187,8 +177,8 @@ int RunOnlineCli(int argc, char** argv) {
       &last);
   if (!s.ok()) {
     const json error{{"status", "error"},
-                     {"message", flags.input + ": " + s.message()}};
-    std::fprintf(stderr, "rangepose: %s: %s\n", flags.input.c_str(),
+                     {"message", name + ": " + s.message()}};
+    std::fprintf(stderr, "rangepose: %s: %s\n", name.c_str(),
                  s.message().c_str());
     write_line(error.dump(-1, ' ', false, json::error_handler_t::replace));
     if (out != stdout) std::fclose(out);

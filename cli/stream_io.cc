@@ -409,6 +409,17 @@ bool IsStreamDocument(const std::string& text) {
   return false;
 }
 
+std::string InputName(const std::string& path) {
+  return path == "-" ? "standard input" : path;
+}
+
+std::string InputDirectory(const std::string& path) {
+  if (path == "-") return "";
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
 Status ParseStreamJson(const std::string& text, StreamProblem* problem,
                        StreamDocumentOptions* options,
                        const std::string& csv_directory) {
@@ -614,17 +625,10 @@ int RunStreamCli(int argc, char** argv) {
   if (!s.ok()) return FailReport(s, flags.output);
   // Messages name the input; odometry_csv paths are relative to its folder
   // (to the current folder for standard input).
-  const bool is_stdin = flags.input == "-";
-  const std::string name = is_stdin ? "standard input" : flags.input;
-  std::string directory;
-  if (!is_stdin) {
-    const size_t slash = flags.input.find_last_of('/');
-    directory = slash == std::string::npos ? "." : flags.input.substr(0, slash);
-    if (directory.empty()) directory = "/";
-  }
+  const std::string name = InputName(flags.input);
   StreamProblem problem;
   StreamDocumentOptions document;
-  s = ParseStreamJson(text, &problem, &document, directory);
+  s = ParseStreamJson(text, &problem, &document, InputDirectory(flags.input));
   if (!s.ok()) {
     return FailReport(Status::InvalidArgument(name + ": " + s.message()),
                       flags.output);

@@ -47,6 +47,12 @@ Status ReadOdometryCsv(const std::string& path, OdometryStream* odometry);
 // (IsStreamInput) and the mode that then runs both see it. At most 256 MiB.
 Status ReadInputText(const std::string& path, std::string* text);
 
+// How messages name the input ("standard input" for "-"), and the folder
+// its relative odometry_csv paths start from (empty, the current folder, for
+// standard input).
+std::string InputName(const std::string& path);
+std::string InputDirectory(const std::string& path);
+
 // A stream document of `problem` (and the non-default fields of
 // `options`, when given), numbers rounded to `decimals` decimals;
 // ParseStreamJson reads it back.

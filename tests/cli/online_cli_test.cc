@@ -164,4 +164,71 @@ TEST_F(OnlineCliTest, BadDocumentsExitTwoWithAMessage) {
   EXPECT_NE(window.output.find("--window=2"), std::string::npos);
 }
 
+// The same replay from standard input (--input=-) and from a document whose
+// robots give their odometry as CSV files (paths relative to the
+// document's folder, not to the current one): as many lines, each range's
+// status the same, the final answer equal to the file's.
+TEST_F(OnlineCliTest, StandardInputAndOdometryCsvGiveTheSameReplay) {
+  const std::string input =
+      std::string(RANGEPOSE_EXAMPLES_DIR) + "/stream_three_robots.json";
+  json doc;
+  {
+    std::ifstream in(input);
+    doc = json::parse(in);
+  }
+  ASSERT_EQ(std::system(("mkdir -p " + Dir() + "/sub/logs").c_str()), 0);
+  for (size_t r = 0; r < doc["robots"].size(); ++r) {
+    const json& o = doc["robots"][r]["odometry"];
+    const std::string name = "logs/odometry_" + std::to_string(r) + ".csv";
+    std::ofstream csv(Dir() + "/sub/" + name);
+    csv.precision(17);
+    csv << "t,x,y,theta\n";
+    for (size_t k = 0; k < o["t"].size(); ++k) {
+      csv << o["t"][k].get<double>() << "," << o["x"][k].get<double>() << ","
+          << o["y"][k].get<double>() << "," << o["theta"][k].get<double>()
+          << "\n";
+    }
+    doc["robots"][r].erase("odometry");
+    doc["robots"][r]["odometry_csv"] = name;
+  }
+  const std::string csv_doc = Dir() + "/sub/csv.json";
+  {
+    std::ofstream out(csv_doc);
+    out << doc.dump();
+  }
+  const CliRun file = RunCli("--online --input=" + input);
+  ASSERT_EQ(file.exit_code, 0) << file.output;
+  const std::vector<json> want = Lines(file.output);
+  for (const CliRun& run : {RunCli("--online --input=-", input),
+                            RunCli("--online --input=" + csv_doc)}) {
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    const std::vector<json> got = Lines(run.output);
+    ASSERT_EQ(got.size(), want.size());
+    for (size_t i = 0; i < want.size(); ++i) {
+      ASSERT_FALSE(got[i].is_discarded()) << i;
+      EXPECT_EQ(got[i]["status"], want[i]["status"]) << i;
+    }
+    const json& a = got.back();
+    const json& b = want.back();
+    ASSERT_EQ(a["robots"].size(), b["robots"].size());
+    for (size_t r = 0; r < b["robots"].size(); ++r) {
+      if (!b["robots"][r].contains("pose")) continue;
+      for (const char* c : {"x", "y", "theta"}) {
+        EXPECT_NEAR(a["robots"][r]["pose"][c].get<double>(),
+                    b["robots"][r]["pose"][c].get<double>(), 1e-9)
+            << r << " " << c;
+      }
+    }
+  }
+  // Bad input on standard input is named so.
+  const std::string bad = Dir() + "/bad.json";
+  {
+    std::ofstream out(bad);
+    out << R"({"robots": [{"id": "A"}], "ranges": []})";
+  }
+  const CliRun r = RunCli("--online --input=-", bad);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("standard input: "), std::string::npos) << r.output;
+}
+
 }  // namespace
