@@ -121,7 +121,8 @@ void SortByCost(std::vector<SdWlsStationaryPoint>* points) {
 // relative gradient is below `accept_tolerance` are kept.
 int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
                                  double accept_tolerance,
-                                 std::vector<SdWlsStationaryPoint>* points) {
+                                 std::vector<SdWlsStationaryPoint>* points,
+                                 bool* full_decomposition) {
   points->clear();
   if (!M.allFinite()) return -1;
   // The roots do not depend on the scale of M; keep the coefficients O(1).
@@ -132,17 +133,17 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
   constexpr int kN = internal::kSdWlsBasisSize;
   static_assert(kN == tmpl::kNumBasis, "kernel and template disagree");
   double values_re[kN], values_im[kN], vectors_re[kN * kN], vectors_im[kN * kN];
-  if (!internal::SdWlsActionEigen(Ms.data(), values_re, values_im, vectors_re,
-                                  vectors_im, options.real_root_tolerance)) {
-    return -1;
-  }
+  bool full = false;
+  const int count = internal::SdWlsActionRoots(
+      Ms.data(), options.real_root_tolerance, options.real_roots_only,
+      values_re, values_im, vectors_re, vectors_im, &full);
+  if (full_decomposition != nullptr) *full_decomposition = full;
+  if (count < 0) return -1;
 
-  for (int k = 0; k < tmpl::kNumBasis; ++k) {
+  for (int k = 0; k < count; ++k) {
     // Real solutions give real eigenvalues (cos(theta)) with real
-    // eigenvectors; nearly real pairs are projected and polished too.
-    const Complex lambda(values_re[k], values_im[k]);
-    if (std::abs(lambda.imag()) > options.real_root_tolerance) continue;
-    if (lambda.imag() < 0.0) continue;  // one of a conjugate pair
+    // eigenvectors; nearly real pairs (full decomposition only) are
+    // projected and polished too.
     auto v = [&](int i) {
       return Complex(vectors_re[k * kN + i], vectors_im[k * kN + i]);
     };
@@ -198,9 +199,10 @@ int StationaryPointsOfDataMatrix(const Matrix8d& M, const SdWlsOptions& options,
 }  // namespace
 
 int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
-                          std::vector<SdWlsStationaryPoint>* points) {
+                          std::vector<SdWlsStationaryPoint>* points,
+                          bool* full_decomposition) {
   return StationaryPointsOfDataMatrix(M, options, options.stationary_tolerance,
-                                      points);
+                                      points, full_decomposition);
 }
 
 namespace {
@@ -906,8 +908,9 @@ SdWlsResult Solve(const std::vector<RangeMeasurement>& measurements,
   // Roots polished on M first (cheap), then on the residuals themselves:
   // the lifted form loses digits to cancellation near zero cost.
   std::vector<SdWlsStationaryPoint> candidates;
-  result.num_complex_solutions = StationaryPointsOfDataMatrix(
-      M, options, kLooseAcceptTolerance, &candidates);
+  result.num_complex_solutions =
+      StationaryPointsOfDataMatrix(M, options, kLooseAcceptTolerance,
+                                   &candidates, &result.full_decomposition);
   const bool singular_template = result.num_complex_solutions < 0;
   if (singular_template && options.check_headings == 0) {
     result.status = Status::SolverFailure(kSingularTemplateMessage);

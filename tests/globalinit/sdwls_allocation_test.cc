@@ -43,8 +43,9 @@ struct Counter {
   long start;
 };
 
-// The kernel (template fill, elimination, 28 x 28 eigenproblem) allocates
-// nothing once its per-thread template storage exists.
+// The kernel (template fill, elimination, the real-root path and the full
+// 28 x 28 eigen-decomposition) allocates nothing once its per-thread
+// template storage exists.
 TEST(AllocationTest, KernelMakesNoHeapAllocation) {
   testing::InstanceOptions opt;
   opt.num_measurements = 8;
@@ -53,12 +54,20 @@ TEST(AllocationTest, KernelMakesNoHeapAllocation) {
   M /= M.cwiseAbs().maxCoeff();
   constexpr int kN = internal::kSdWlsBasisSize;
   double re[kN], im[kN], vre[kN * kN], vim[kN * kN];
-  ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim, 5e-2));
-  const Counter counter;
-  for (int k = 0; k < 10; ++k) {
-    ASSERT_TRUE(internal::SdWlsActionEigen(M.data(), re, im, vre, vim, 5e-2));
+  for (const bool real_only : {true, false}) {
+    bool full = !real_only;
+    ASSERT_GT(internal::SdWlsActionRoots(M.data(), 5e-2, real_only, re, im, vre,
+                                         vim, &full),
+              0);
+    EXPECT_EQ(full, !real_only);  // the fast path needs no fallback here
+    const Counter counter;
+    for (int k = 0; k < 10; ++k) {
+      ASSERT_GT(internal::SdWlsActionRoots(M.data(), 5e-2, real_only, re, im,
+                                           vre, vim, &full),
+                0);
+    }
+    EXPECT_EQ(counter.count(), 0) << "real_only " << real_only;
   }
-  EXPECT_EQ(counter.count(), 0);
 }
 
 // SolveSdWls: no allocation reaches glibc's mmap threshold (128 KiB), so its

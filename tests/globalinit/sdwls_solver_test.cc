@@ -588,6 +588,84 @@ TEST(DegenerateTest, ExtremeSigmasDoNotAbort) {
 
 // N = 100000: the random walk takes the robots about a kilometre from their
 // frames while the ranges stay 1-2 m, the hardest case for the lifted form.
+// The real-root path (SdWlsOptions::real_roots_only: Hessenberg form,
+// Hyman's determinant, Newton per bracket, with the full decomposition as
+// fallback) against the full eigen-decomposition on the same M: the same
+// stationary points. Noisy instances, and exact-data matrices whose
+// eigenvalues cluster (the truth is a multiple root there). The fallback
+// must run on some clustered case and give the full path's answer.
+TEST(RealRootPathTest, SameStationaryPointsAsFullDecomposition) {
+  int compared = 0, fallbacks = 0, fallbacks_exact = 0, points_total = 0;
+  int mismatched = 0, extra = 0;
+  for (int seed = 0; seed < 600; ++seed) {
+    const bool exact = seed >= 300;
+    InstanceOptions opt;
+    opt.num_measurements = 3 + seed % 10;
+    opt.geometry = seed % 2 == 0 ? Geometry::kWide : Geometry::kRandomWalk;
+    opt.add_noise = !exact;
+    opt.sigma = 0.05;
+    const Instance inst = GenerateInstance(opt, 91000 + seed);
+    Matrix8d M = Matrix8d::Zero();
+    for (size_t i = 0; i < inst.measurements.size(); ++i) {
+      const RangeMeasurement& m = inst.measurements[i];
+      const double z = exact ? inst.true_distances(i) * inst.true_distances(i)
+                             : m.range * m.range;
+      const Vector8d row = LiftedResidualRow(m.u, m.v, z);
+      M += row * row.transpose();
+    }
+    SdWlsOptions fast_options, full_options;
+    fast_options.real_roots_only = true;
+    full_options.real_roots_only = false;
+    std::vector<SdWlsStationaryPoint> fast, full;
+    bool fell_back = false, full_ran = false;
+    const int fast_count =
+        SdWlsStationaryPoints(M, fast_options, &fast, &fell_back);
+    const int full_count =
+        SdWlsStationaryPoints(M, full_options, &full, &full_ran);
+    ASSERT_EQ(fast_count, full_count) << "seed " << seed;
+    EXPECT_TRUE(full_ran);
+    fallbacks += fell_back;
+    fallbacks_exact += fell_back && exact;
+    ++compared;
+    points_total += static_cast<int>(full.size());
+    const double scale = 1.0 + inst.truth.translation().norm();
+    auto contains = [&](const std::vector<SdWlsStationaryPoint>& set,
+                        const SdWlsStationaryPoint& p) {
+      for (const SdWlsStationaryPoint& q : set) {
+        if ((q.pose.translation() - p.pose.translation()).norm() <
+                1e-6 * scale &&
+            std::abs(WrapAngle(q.pose.theta - p.pose.theta)) < 1e-6) {
+          return true;
+        }
+      }
+      return false;
+    };
+    // Every point of the full decomposition is found; the fast path may
+    // find more (each passed the same stationarity test, relative gradient
+    // of (14) below 1e-8: the full decomposition's eigenvector was too
+    // inaccurate there).
+    bool same = true;
+    for (const SdWlsStationaryPoint& p : full) same = same && contains(fast, p);
+    for (const SdWlsStationaryPoint& p : fast) {
+      if (!contains(full, p)) {
+        ++extra;
+        EXPECT_LT(p.polynomial_residual, fast_options.stationary_tolerance);
+      }
+    }
+    if (!same) {
+      ++mismatched;
+      ADD_FAILURE() << "seed " << seed << (exact ? " exact" : " noisy")
+                    << ": fast path " << fast.size() << " points (fallback "
+                    << fell_back << "), full decomposition " << full.size();
+    }
+  }
+  std::printf(
+      "[ real roots ] %d matrices, %d stationary points, %d lost, %d extra; "
+      "fallback to the full decomposition %d times (%d on exact data)\n",
+      compared, points_total, mismatched, extra, fallbacks, fallbacks_exact);
+  EXPECT_GT(fallbacks_exact, 0) << "no clustered case exercised the fallback";
+}
+
 TEST(LargeNoiseFreeTest, RecoversTruthAtOneHundredThousand) {
   for (Geometry geometry : {Geometry::kRandomWalk, Geometry::kWide}) {
     for (int seed = 0; seed < 2; ++seed) {

@@ -72,6 +72,13 @@ struct SdWlsOptions {
   // and add them as stationary points (status ok, `repaired` set); when
   // false, or when the repair fails, the status is a solver failure.
   bool repair = true;
+  // Experimental: find only the real eigenvalues of the action matrix (its
+  // characteristic polynomial in Hessenberg form, by Hyman's method) and
+  // their eigenvectors, with the full eigen-decomposition as the fallback
+  // when that root set may be incomplete (docs/sdwls_template.md, "Real
+  // roots only"). Not yet faster than the full decomposition, hence off.
+  // Default false.
+  bool real_roots_only = false;
   // Tests only: called on the candidate roots of the action matrix
   // (normalised units) before polishing, e.g. to drop some on purpose.
   void (*root_set_hook_for_testing)(std::vector<SdWlsStationaryPoint>*) =
@@ -91,6 +98,9 @@ struct SdWlsResult {
   // The self-check found the action matrix's root set incomplete and the
   // heading profile supplied the global minimum (see SdWlsOptions::repair).
   bool repaired = false;
+  // The action matrix's roots came from the full eigen-decomposition: the
+  // real-root path was off (the default) or its consistency test failed.
+  bool full_decomposition = false;
 };
 
 // Independent ranges: R = diag(sigma_i^2).
@@ -135,9 +145,12 @@ SdWlsResult SolveSdWlsSecondPass(
 
 // Low layer: all real stationary points of F = 1/2 [m;1]^T M [m;1] for a
 // symmetric PSD 8 x 8 matrix M (no normalisation is applied). Returns the
-// number of complex solutions found, or -1 on numerical failure.
+// number of complex solutions (28), or -1 on numerical failure.
+// `full_decomposition` (optional): whether the full eigen-decomposition ran
+// (see SdWlsOptions::real_roots_only).
 int SdWlsStationaryPoints(const Matrix8d& M, const SdWlsOptions& options,
-                          std::vector<SdWlsStationaryPoint>* points);
+                          std::vector<SdWlsStationaryPoint>* points,
+                          bool* full_decomposition = nullptr);
 
 }  // namespace rangepose
 
