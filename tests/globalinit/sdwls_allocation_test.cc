@@ -47,19 +47,24 @@ struct Counter {
 // 28 x 28 eigen-decomposition) allocates nothing once its per-thread
 // template storage exists.
 TEST(AllocationTest, KernelMakesNoHeapAllocation) {
-  testing::InstanceOptions opt;
-  opt.num_measurements = 8;
-  const testing::Instance inst = testing::GenerateInstance(opt, 5);
-  Matrix8d M = SdWlsDataMatrix(inst.measurements);
-  M /= M.cwiseAbs().maxCoeff();
   constexpr int kN = internal::kSdWlsBasisSize;
   double re[kN], im[kN], vre[kN * kN], vim[kN * kN];
   for (const bool real_only : {true, false}) {
-    bool full = !real_only;
-    ASSERT_GT(internal::SdWlsActionRoots(M.data(), 5e-2, real_only, re, im, vre,
-                                         vim, &full),
-              0);
-    EXPECT_EQ(full, !real_only);  // the fast path needs no fallback here
+    // For the real-root path, an instance where it needs no fallback (so
+    // that its own code runs to the end).
+    Matrix8d M;
+    bool full = real_only;  // enters the loop once at least
+    for (int seed = 5; seed < 50 && full == real_only; ++seed) {
+      testing::InstanceOptions opt;
+      opt.num_measurements = 8;
+      const testing::Instance inst = testing::GenerateInstance(opt, seed);
+      M = SdWlsDataMatrix(inst.measurements);
+      M /= M.cwiseAbs().maxCoeff();
+      ASSERT_GT(internal::SdWlsActionRoots(M.data(), 5e-2, real_only, re, im,
+                                           vre, vim, &full),
+                0);
+    }
+    ASSERT_EQ(full, !real_only);
     const Counter counter;
     for (int k = 0; k < 10; ++k) {
       ASSERT_GT(internal::SdWlsActionRoots(M.data(), 5e-2, real_only, re, im,
