@@ -80,17 +80,7 @@ std::string OnlineLineJson(const OnlineResult& result, int index) {
   line["robots"] = robots;
   // With estimate_range_bias, as the stream mode's "range_bias".
   if (!result.team.range_biases.empty()) {
-    json biases = json::array();
-    for (const TeamRangeBias& b : result.team.range_biases) {
-      json bj{{"from", result.team.robots[b.robot_a].id},
-              {"to", result.team.robots[b.robot_b].id},
-              {"value", Number(b.value)},
-              {"sigma", Number(b.sigma)},
-              {"observable", b.observable}};
-      if (!b.message.empty()) bj["message"] = b.message;
-      biases.push_back(bj);
-    }
-    line["range_bias"] = biases;
+    line["range_bias"] = RangeBiasJson(result.team);
   }
   return line.dump(-1, ' ', false, json::error_handler_t::replace);
 }

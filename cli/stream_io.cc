@@ -543,25 +543,29 @@ std::string StreamDocumentJson(const StreamProblem& problem,
   return j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
+json RangeBiasJson(const TeamResult& team) {
+  json biases = json::array();
+  for (const TeamRangeBias& b : team.range_biases) {
+    json bj{{"from", team.robots[b.robot_a].id},
+            {"to", team.robots[b.robot_b].id},
+            {"value", NumberOrNull(b.value)},
+            {"sigma", NumberOrNull(b.sigma)},
+            {"observable", b.observable},
+            {"known_geometry_sigma", NumberOrNull(b.known_geometry_sigma)},
+            // null when infinite (a shift of the frames matches a bias
+            // exactly) or when the bias was not estimated
+            {"motion_inflation", NumberOrNull(b.motion_inflation)}};
+    if (!b.message.empty()) bj["message"] = b.message;
+    biases.push_back(bj);
+  }
+  return biases;
+}
+
 std::string StreamReportJson(const StreamResult& result) {
   json j = TeamReport(result.team);
   j["dropped_ranges"] = DroppedJson(result.dropped_ranges);
   if (!result.team.range_biases.empty()) {
-    json biases = json::array();
-    for (const TeamRangeBias& b : result.team.range_biases) {
-      json bj{{"from", result.team.robots[b.robot_a].id},
-              {"to", result.team.robots[b.robot_b].id},
-              {"value", NumberOrNull(b.value)},
-              {"sigma", NumberOrNull(b.sigma)},
-              {"observable", b.observable},
-              {"known_geometry_sigma", NumberOrNull(b.known_geometry_sigma)},
-              // null when infinite (a shift of the frames matches a bias
-              // exactly) or when the bias was not estimated
-              {"motion_inflation", NumberOrNull(b.motion_inflation)}};
-      if (!b.message.empty()) bj["message"] = b.message;
-      biases.push_back(bj);
-    }
-    j["range_bias"] = biases;
+    j["range_bias"] = RangeBiasJson(result.team);
   }
   return DumpReport(j);
 }

@@ -6,6 +6,7 @@
 #ifndef RANGEPOSE_CLI_STREAM_IO_H_
 #define RANGEPOSE_CLI_STREAM_IO_H_
 
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "rangepose/core/status.h"
@@ -52,6 +53,11 @@ Status ReadInputText(const std::string& path, std::string* text);
 // standard input).
 std::string InputName(const std::string& path);
 std::string InputDirectory(const std::string& path);
+
+// The "range_bias" array of the stream and online outputs: per pair from,
+// to, value, sigma, observable, known_geometry_sigma, motion_inflation
+// (null when infinite or not estimated) and the message when there is one.
+nlohmann::json RangeBiasJson(const TeamResult& team);
 
 // A stream document of `problem` (and the non-default fields of
 // `options`, when given), numbers rounded to `decimals` decimals;

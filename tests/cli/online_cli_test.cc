@@ -126,7 +126,10 @@ TEST_F(OnlineCliTest, RangeBiasOnEveryLineAndTheFinalOneIsTheBatchAnswer) {
     EXPECT_EQ(a["from"], b["from"]);
     EXPECT_EQ(a["to"], b["to"]);
     EXPECT_EQ(a["observable"], b["observable"]);
-    for (const char* key : {"value", "sigma"}) {
+    // The same fields as the stream mode's, warm or full.
+    for (const char* key :
+         {"value", "sigma", "known_geometry_sigma", "motion_inflation"}) {
+      ASSERT_TRUE(a.contains(key)) << p << " " << key;
       if (b[key].is_null()) {
         EXPECT_TRUE(a[key].is_null()) << p << " " << key;
         continue;
