@@ -38,6 +38,21 @@ release_only_regex() {
       return 1
     fi
   done
+  # ctest -E does not bring back a fixture's setup test: listing one would
+  # fail the tests that need it.
+  local setups
+  setups="$(cd "$build_abs" && ctest --show-only=json-v1 | python3 -c '
+import json, sys
+for t in json.load(sys.stdin)["tests"]:
+    if any(p["name"] == "FIXTURES_SETUP" for p in t.get("properties", [])):
+        print(t["name"])')" || return 1
+  for n in "${names[@]}"; do
+    if grep -qxF "$n" <<<"$setups"; then
+      echo "run_sanitized_tests: $list names '$n', a fixture other tests" \
+        "need; remove it there" >&2
+      return 1
+    fi
+  done
   local IFS='|'
   RELEASE_ONLY_REGEX="^(${names[*]//./\\.})\$"
   RELEASE_ONLY_COUNT=${#names[@]}
