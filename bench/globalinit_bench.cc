@@ -95,10 +95,10 @@ std::vector<std::vector<RangeMeasurement>> FarFieldInstances(
   return out;
 }
 
-void BM_SdWlsSolveFarField(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  const std::vector<std::vector<RangeMeasurement>> instances =
-      FarFieldInstances(n, kNumInstances);
+// Solves the instances in turn; counts the self-check's repairs.
+void SolveInstancesInTurn(
+    benchmark::State& state,
+    const std::vector<std::vector<RangeMeasurement>>& instances) {
   size_t k = 0;
   double repaired = 0.0;
   for (auto _ : state) {
@@ -114,6 +114,11 @@ void BM_SdWlsSolveFarField(benchmark::State& state) {
   state.counters["repaired"] =
       benchmark::Counter(repaired, benchmark::Counter::kAvgIterations);
 }
+
+void BM_SdWlsSolveFarField(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  SolveInstancesInTurn(state, FarFieldInstances(n, kNumInstances));
+}
 BENCHMARK(BM_SdWlsSolveFarField)->Arg(5)->Unit(benchmark::kMicrosecond);
 
 // Many ranges in the far field (D/M = 100, the geometry of
@@ -122,22 +127,7 @@ BENCHMARK(BM_SdWlsSolveFarField)->Arg(5)->Unit(benchmark::kMicrosecond);
 // the fixed cost of the eigenproblem.
 void BM_SdWlsSolveLargeN(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  const std::vector<std::vector<RangeMeasurement>> instances =
-      FarFieldInstances(n, InstanceCount(n), 100.0);
-  size_t k = 0;
-  double repaired = 0.0;
-  for (auto _ : state) {
-    SdWlsResult result = SolveSdWls(instances[k]);
-    benchmark::DoNotOptimize(result);
-    if (!result.status.ok()) {
-      state.SkipWithError(result.status.ToString().c_str());
-      break;
-    }
-    repaired += result.repaired;
-    k = (k + 1) % instances.size();
-  }
-  state.counters["repaired"] =
-      benchmark::Counter(repaired, benchmark::Counter::kAvgIterations);
+  SolveInstancesInTurn(state, FarFieldInstances(n, InstanceCount(n), 100.0));
   state.counters["sec_per_range"] = benchmark::Counter(
       static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate |
                                   benchmark::Counter::kInvert);
