@@ -106,17 +106,11 @@ int RunOnlineCli(int argc, char** argv) {
     return 0;
   }
   if (!s.ok()) return FailReport(s, flags.output);
-  std::string text;
-  s = ReadInputText(flags.input, &text);
-  if (!s.ok()) return FailReport(s, flags.output);
   const std::string name = InputName(flags.input);
   StreamProblem problem;
   StreamDocumentOptions document;
-  s = ParseStreamJson(text, &problem, &document, InputDirectory(flags.input));
-  if (!s.ok()) {
-    return FailReport(Status::InvalidArgument(name + ": " + s.message()),
-                      flags.output);
-  }
+  s = ReadStreamInput(flags.input, &problem, &document);
+  if (!s.ok()) return FailReport(s, flags.output);
   OnlineOptions options;
   if (!window.empty()) {
     char* end = nullptr;

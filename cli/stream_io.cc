@@ -420,6 +420,19 @@ std::string InputDirectory(const std::string& path) {
   return slash == 0 ? "/" : path.substr(0, slash);
 }
 
+Status ReadStreamInput(const std::string& path, StreamProblem* problem,
+                       StreamDocumentOptions* options) {
+  std::string text;
+  const Status read = ReadInputText(path, &text);
+  if (!read.ok()) return read;
+  const Status parsed =
+      ParseStreamJson(text, problem, options, InputDirectory(path));
+  if (!parsed.ok()) {
+    return Status::InvalidArgument(InputName(path) + ": " + parsed.message());
+  }
+  return Status::Ok();
+}
+
 Status ParseStreamJson(const std::string& text, StreamProblem* problem,
                        StreamDocumentOptions* options,
                        const std::string& csv_directory) {
@@ -624,19 +637,10 @@ int RunStreamCli(int argc, char** argv) {
     return 0;
   }
   if (!s.ok()) return FailReport(s, flags.output);
-  std::string text;
-  s = ReadInputText(flags.input, &text);
-  if (!s.ok()) return FailReport(s, flags.output);
-  // Messages name the input; odometry_csv paths are relative to its folder
-  // (to the current folder for standard input).
-  const std::string name = InputName(flags.input);
   StreamProblem problem;
   StreamDocumentOptions document;
-  s = ParseStreamJson(text, &problem, &document, InputDirectory(flags.input));
-  if (!s.ok()) {
-    return FailReport(Status::InvalidArgument(name + ": " + s.message()),
-                      flags.output);
-  }
+  s = ReadStreamInput(flags.input, &problem, &document);
+  if (!s.ok()) return FailReport(s, flags.output);
   StreamOptions options;
   s = StreamOptionsFromFlags(flags, document, problem, &options);
   if (!s.ok()) return FailReport(s, flags.output);
@@ -648,7 +652,8 @@ int RunStreamCli(int argc, char** argv) {
     }
     Status failure = result.status;
     if (failure.code() == StatusCode::kInvalidArgument) {
-      failure = Status::InvalidArgument(name + ": " + failure.message());
+      failure = Status::InvalidArgument(InputName(flags.input) + ": " +
+                                        failure.message());
     }
     return FailReport(failure, flags.output, extra);
   }

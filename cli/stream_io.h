@@ -54,6 +54,11 @@ Status ReadInputText(const std::string& path, std::string* text);
 std::string InputName(const std::string& path);
 std::string InputDirectory(const std::string& path);
 
+// ReadInputText, then ParseStreamJson with the input's folder for its
+// odometry_csv paths; a parse error is prefixed with InputName(path).
+Status ReadStreamInput(const std::string& path, StreamProblem* problem,
+                       StreamDocumentOptions* options);
+
 // The "range_bias" array of the stream and online outputs: per pair from,
 // to, value, sigma, observable, known_geometry_sigma, motion_inflation
 // (null when infinite or not estimated) and the message when there is one.
